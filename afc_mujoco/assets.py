@@ -1,0 +1,55 @@
+"""Where the shipped data lives: the one place that resolves mjcf/ and scenarios/.
+
+In a source checkout (or an editable install) they are the top-level folders of
+the repository; in an installed wheel they are package data
+``afc_mujoco.mjcf`` and ``afc_mujoco.scenarios`` (see pyproject.toml).
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+__all__ = ["mjcf_dir", "scenarios_dir", "data_dir", "resolve_mjcf", "shipped_scenarios"]
+
+_REPO = Path(__file__).resolve().parent.parent
+
+
+def _package_dir(name: str, repo_folder: str) -> Path:
+    local = _REPO / repo_folder
+    if local.is_dir():
+        return local
+    return Path(str(importlib.resources.files(name)))
+
+
+def mjcf_dir() -> Path:
+    """Folder holding rig.xml, quarter_car.xml and params/."""
+    return _package_dir("afc_mujoco.mjcf", "mjcf")
+
+
+def scenarios_dir() -> Path:
+    """Folder holding the shipped scenarios (seed/, examples/)."""
+    return _package_dir("afc_mujoco.scenarios", "scenarios")
+
+
+def data_dir() -> Path:
+    """Folder of the standards' tables (ISO 2631-1 Wk, ISO 8608 classes)."""
+    return Path(__file__).resolve().parent / "data"
+
+
+def resolve_mjcf(name: str | Path, relative_to: Path | None = None) -> Path:
+    """Find an MJCF file: absolute, relative to ``relative_to`` (the scenario's
+    folder), then in the shipped mjcf/ folder.  Returns the path even if it does
+    not exist (the caller reports that with the scenario key)."""
+    p = Path(name)
+    if p.is_absolute():
+        return p
+    if relative_to is not None and (relative_to / p).is_file():
+        return relative_to / p
+    return mjcf_dir() / p
+
+
+def shipped_scenarios() -> list[Path]:
+    """Every shipped scenario file, sorted."""
+    root = scenarios_dir()
+    return sorted(p for p in root.rglob("*.toml"))

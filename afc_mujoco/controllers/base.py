@@ -1,0 +1,82 @@
+"""The controller plug-in point.
+
+A controller is a policy over *sensor observations only* -- what the rig's
+computer sees -- never the simulator's state.  Each control step::
+
+    f_cmd = controller(observation)     # desired strut force [N]
+
+``observation`` is a mapping with the keys of
+:data:`afc_mujoco.task.OBSERVATION_KEYS`: ``t`` [s], ``body_acc`` and
+``wheel_acc`` [m/s^2] (accelerometers zeroed at rest), ``susp_defl`` and
+``body_disp`` and ``road_disp`` [m] (LVDTs), ``f_act`` [N] (strut load cell).
+
+Controllers declare their parameters as a pydantic model ``Params`` (validated
+from the scenario, ``extra="forbid"``) and register by name with
+:func:`register`.  Signals a controller wants in the timeseries (for instance
+``mass_estimate``) are named in ``signal_names`` and returned by ``signals()``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Mapping
+
+from pydantic import BaseModel, ConfigDict
+
+__all__ = ["Controller", "ControlContext", "ParamsBase", "register", "CONTROLLERS"]
+
+CONTROLLERS: dict[str, type["Controller"]] = {}
+
+
+class ParamsBase(BaseModel):
+    """Base of every controller's parameter model (unknown keys refused)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass(frozen=True)
+class ControlContext:
+    """What a controller may know besides its observations.
+
+    dt: control period [s].
+    nominal_sprung_mass: the *design* value of m_s [kg] from the scenario's
+      nominal parameter set -- what an engineer would type into the controller,
+      not the (possibly perturbed) simulated plant.
+    """
+
+    dt: float
+    nominal_sprung_mass: float
+
+
+class Controller:
+    """Base class: subclasses set ``kind``, ``Params`` and implement ``__call__``."""
+
+    kind: ClassVar[str] = ""
+    Params: ClassVar[type[ParamsBase]] = ParamsBase
+    signal_names: ClassVar[tuple[str, ...]] = ()
+    #: True when the output never depends on the observation.
+    open_loop: ClassVar[bool] = False
+    #: False for controllers that drive no actuator (the passive suspension).
+    needs_actuator: ClassVar[bool] = True
+
+    def __init__(self, params: ParamsBase, context: ControlContext):
+        self.params = params
+        self.context = context
+
+    def reset(self) -> None:
+        """Clear internal states before a run."""
+
+    def __call__(self, obs: Mapping[str, float]) -> float:
+        raise NotImplementedError
+
+    def signals(self) -> tuple[float, ...]:
+        """Current values of ``signal_names`` (after the last call)."""
+        return ()
+
+
+def register(cls: type[Controller]) -> type[Controller]:
+    """Class decorator: add a controller to :data:`CONTROLLERS` by its ``kind``."""
+    if not cls.kind or cls.kind in CONTROLLERS:
+        raise ValueError(f"controller kind {cls.kind!r} missing or registered twice")
+    CONTROLLERS[cls.kind] = cls
+    return cls

@@ -1,0 +1,330 @@
+"""Scenario files: TOML validated into a typed, frozen :class:`Scenario`.
+
+Everything a run depends on is in the scenario (timestep, integrator, seed,
+duration, rig parameters, road, actuator, controllers), so the same file and
+seed give bit-identical results.  ``--set key=value`` overrides any key before
+validation, with the same checks as the file (``controllers.<name or index>.
+<key>`` addresses one controller).  See scenarios/README.md for the format and
+``afc-mujoco schema`` for the JSON schema.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+import typing
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
+
+from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, ValidationError,
+                      create_model, field_validator, model_validator)
+
+from . import assets, roads
+from .controllers import CONTROLLERS
+
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_overrides",
+           "scenario_schema", "scenario_hash"]
+
+
+class ScenarioError(ValueError):
+    """A scenario (file or override) is invalid.  ``messages`` holds one line per
+    problem, each naming the file and the key."""
+
+    def __init__(self, messages: list[str]):
+        self.messages = list(messages)
+        super().__init__("\n".join(self.messages))
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SimConfig(_Strict):
+    """Integration and control timing."""
+
+    timestep: PositiveFloat = Field(1e-3, description="physics timestep h [s]")
+    control_timestep: PositiveFloat = Field(1e-3, description="control period [s]; a whole multiple of timestep")
+    integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = Field(
+        "RK4", description="MuJoCo integrator (RK4: ~1e-7 m error at 1 ms; the others are first order)")
+
+    @model_validator(mode="after")
+    def _divides(self):
+        ratio = self.control_timestep / self.timestep
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(
+                f"control_timestep ({self.control_timestep} s) must be a whole multiple of "
+                f"timestep ({self.timestep} s)")
+        return self
+
+    @property
+    def n_sub_steps(self) -> int:
+        return int(round(self.control_timestep / self.timestep))
+
+
+class RigConfig(_Strict):
+    """The rig: an MJCF scene, a named parameter set and per-parameter overrides."""
+
+    mjcf: str = Field("rig.xml", description="scene file: relative to the scenario, or shipped in mjcf/")
+    params: Optional[str] = Field("alleyne_hedrick", description="named parameter set (mjcf/params/), or none")
+    sprung_mass: Optional[PositiveFloat] = Field(None, description="m_s [kg]")
+    unsprung_mass: Optional[PositiveFloat] = Field(None, description="m_u [kg]")
+    k_s: Optional[float] = Field(None, ge=0, description="suspension stiffness [N/m]")
+    b_s: Optional[float] = Field(None, ge=0, description="suspension damping [N s/m]")
+    k_t: Optional[PositiveFloat] = Field(None, description="tyre stiffness [N/m]")
+    travel_limit: Optional[PositiveFloat] = Field(None, description="bump stops at +/- this suspension deflection [m]; off if absent")
+
+    def overrides(self) -> dict[str, float]:
+        keys = ("sprung_mass", "unsprung_mass", "k_s", "b_s", "k_t", "travel_limit")
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+
+class ActuatorConfig(_Strict):
+    """The strut.  ``ideal``: force = command (optionally lagged by tau)."""
+
+    kind: Literal["ideal"] = "ideal"
+    tau: float = Field(0.0, ge=0, description="ideal: first-order lag time constant [s] (0 = none)")
+
+
+class OutputConfig(_Strict):
+    record: bool = Field(True, description="write recording.rrd (rerun)")
+    timeseries: Literal["csv", "parquet"] = Field("csv", description="timeseries file format")
+    figures: bool = Field(True, description="write PNG figures of the four responses")
+
+
+# ---- roads and controllers: one pydantic model per registered kind -----------
+
+def _road_model(kind: str, cls) -> type[BaseModel]:
+    hints = typing.get_type_hints(cls)
+    fields: dict[str, Any] = {"kind": (Literal[kind], ...)}
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else (
+            f.default_factory() if f.default_factory is not dataclasses.MISSING else ...)
+        desc = (f.metadata or {}).get("doc") if f.metadata else None
+        fields[f.name] = (hints.get(f.name, Any), Field(default, description=desc))
+    model = create_model(f"Road_{kind}", __base__=_Strict, __doc__=(cls.__doc__ or "").strip(), **fields)
+    return model
+
+
+_ROAD_MODELS = {k: _road_model(k, c) for k, c in roads.ROAD_KINDS.items()}
+RoadConfig = Annotated[Union[tuple(_ROAD_MODELS.values())], Field(discriminator="kind")]
+
+
+def _controller_model(kind: str, cls) -> type[BaseModel]:
+    return create_model(f"Controller_{kind}", __base__=cls.Params, __doc__=(cls.__doc__ or "").strip(),
+                        kind=(Literal[kind], ...),
+                        name=(Optional[str], Field(None, description="run name (default: the kind)")))
+
+
+_CONTROLLER_MODELS = {k: _controller_model(k, c) for k, c in CONTROLLERS.items()}
+ControllerConfig = Annotated[Union[tuple(_CONTROLLER_MODELS.values())], Field(discriminator="kind")]
+
+
+class Scenario(_Strict):
+    """A complete, validated scenario."""
+
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="also the default output folder runs/<name>/")
+    description: str = ""
+    seed: int = Field(0, ge=0, description="root seed of every random generator of the run")
+    duration: PositiveFloat = Field(..., description="simulated time [s]")
+    sim: SimConfig = SimConfig()
+    rig: RigConfig = RigConfig()
+    road: RoadConfig
+    actuator: ActuatorConfig = ActuatorConfig()
+    controllers: list[ControllerConfig] = Field(..., min_length=1)
+    output: OutputConfig = OutputConfig()
+
+    _base_dir: Optional[Path] = PrivateAttr(None)
+    _source: str = PrivateAttr("<scenario>")
+
+    @field_validator("controllers")
+    @classmethod
+    def _unique_names(cls, v):
+        names = [c.name or c.kind for c in v]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"run names must be unique (set `name`): {sorted(dup)} repeated")
+        return v
+
+    @property
+    def n_control_steps(self) -> int:
+        return int(math.floor(self.duration / self.sim.control_timestep + 1e-9))
+
+    def run_names(self) -> list[str]:
+        return [c.name or c.kind for c in self.controllers]
+
+    def road_params(self) -> dict:
+        return self.road.model_dump(exclude={"kind"})
+
+
+def scenario_schema() -> dict:
+    """The JSON schema of a scenario file."""
+    return Scenario.model_json_schema()
+
+
+def scenario_hash(sc: Scenario) -> str:
+    """sha256 of the validated scenario (canonical JSON)."""
+    blob = json.dumps(sc.model_dump(mode="json"), sort_keys=True).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+# ---- overrides ---------------------------------------------------------------
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
+    """Apply ``key=value`` strings to a raw scenario dict (returns a new dict).
+
+    Keys are dotted paths; ``controllers.<i|name>.key`` addresses one entry.
+    Values are TOML values (``0.002``, ``true``, ``"text"``, ``[1, 2]``); a bare
+    word is a string.
+    """
+    out = json.loads(json.dumps(raw))
+    errors = []
+    for item in overrides:
+        if "=" not in item:
+            errors.append(f"{source}: {item!r}: expected key=value")
+            continue
+        key, text = item.split("=", 1)
+        key = key.strip()
+        parts = key.split(".")
+        if not key or any(not p for p in parts):
+            errors.append(f"{source}: {key!r}: empty key")
+            continue
+        node = out
+        ok = True
+        for i, part in enumerate(parts[:-1]):
+            if isinstance(node, list):
+                idx = _list_index(node, part)
+                if idx is None:
+                    errors.append(f"{source}: {key}: no entry {part!r} in {'.'.join(parts[:i]) or 'scenario'}")
+                    ok = False
+                    break
+                node = node[idx]
+            elif isinstance(node, dict):
+                node = node.setdefault(part, {})
+                if not isinstance(node, (dict, list)):
+                    errors.append(f"{source}: {key}: {'.'.join(parts[:i + 1])} is not a table")
+                    ok = False
+                    break
+        if not ok:
+            continue
+        last = parts[-1]
+        if isinstance(node, list):
+            idx = _list_index(node, last)
+            if idx is None:
+                errors.append(f"{source}: {key}: no entry {last!r}")
+                continue
+            node[idx] = _parse_value(text)
+        else:
+            node[last] = _parse_value(text)
+    if errors:
+        raise ScenarioError(errors)
+    return out
+
+
+def _list_index(node: list, part: str):
+    if part.isdigit():
+        i = int(part)
+        return i if i < len(node) else None
+    for i, entry in enumerate(node):
+        if isinstance(entry, dict) and (entry.get("name") or entry.get("kind")) == part:
+            return i
+    return None
+
+
+# ---- loading -----------------------------------------------------------------
+
+def _format_errors(exc: ValidationError, source: str) -> list[str]:
+    lines = []
+    for err in exc.errors():
+        loc = list(err["loc"])
+        # Drop the discriminator tag pydantic inserts after a union field.
+        cleaned = []
+        for i, part in enumerate(loc):
+            if i > 0 and isinstance(part, str) and (
+                    (loc[i - 1] == "road" and part in _ROAD_MODELS)
+                    or (isinstance(loc[i - 1], int) and part in _CONTROLLER_MODELS)):
+                continue
+            cleaned.append(str(part))
+        key = ".".join(cleaned) or "(top level)"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif err["type"] == "union_tag_invalid":
+            known = roads.ROAD_KINDS if cleaned and cleaned[0] == "road" else CONTROLLERS
+            msg = f"unknown kind {err['input']!r}; known: {', '.join(known)}"
+        elif err["type"] == "union_tag_not_found":
+            msg = "missing `kind`"
+        lines.append(f"{source}: {key}: {msg}")
+    return lines
+
+
+def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
+    """Validate a raw dict (as read from TOML) into a :class:`Scenario`.
+
+    Beyond the schema it checks what needs the file system or the physics
+    libraries: the MJCF exists, the parameter set exists, the road builds (CSV
+    tables are read).  Raises :class:`ScenarioError`.
+    """
+    try:
+        sc = Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise ScenarioError(_format_errors(exc, source)) from None
+    errors = []
+    from . import rig as _rig
+    mjcf = assets.resolve_mjcf(sc.rig.mjcf, base_dir)
+    if not mjcf.is_file():
+        errors.append(f"{source}: rig.mjcf: MJCF file not found: {mjcf}")
+    if sc.rig.params is not None and sc.rig.params not in _rig.param_sets():
+        errors.append(f"{source}: rig.params: unknown parameter set {sc.rig.params!r}; "
+                      f"known: {', '.join(_rig.param_sets())}")
+    try:
+        roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.seed)
+    except (ValueError, OSError) as exc:
+        errors.append(f"{source}: road: {exc}")
+    if errors:
+        raise ScenarioError(errors)
+    sc._base_dir = base_dir
+    sc._source = source
+    return sc
+
+
+def _road_params(sc: Scenario, base_dir: Path | None) -> dict:
+    params = sc.road_params()
+    if sc.road.kind == "csv" and base_dir is not None:
+        p = Path(params["path"])
+        if not p.is_absolute():
+            params["path"] = str(base_dir / p)
+    return params
+
+
+def make_scenario_road(sc: Scenario):
+    """The road profile object of a validated scenario."""
+    return roads.make_road(sc.road.kind, _road_params(sc, sc._base_dir), seed=sc.seed)
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read, override and validate a scenario file.  Raises :class:`ScenarioError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError([f"{path}: file not found"])
+    try:
+        with path.open("rb") as f:
+            raw = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
+    if overrides:
+        raw = apply_overrides(raw, overrides, source=f"{path} (--set)")
+    return parse_scenario(raw, source=str(path), base_dir=path.parent.resolve())

@@ -1,0 +1,144 @@
+"""``simulate(scenario) -> Result``: every controller of a scenario on the same road.
+
+This is the library entry point; the CLI, the sweeps and the studies call it
+and never reach into the loop.  Each run builds a fresh rig (the passive run has
+no strut), a :class:`~afc_mujoco.task.RigTask`, and a dm_control
+``control.Environment``; the loop is::
+
+    obs = env.reset().observation
+    for k in range(n):                  # control rate
+        f_cmd = controller(obs)         # sensors only
+        obs = env.step(command).observation
+
+Timing convention (a sampled loop): the observation at t_k is read at the state
+of t_k with the command of the previous period still held, and the new command
+acts from t_k to t_{k+1} (zero-order hold).  Row k of the timeseries is the
+state at t_k and the command applied from t_k.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from dm_control.rl import control
+
+from . import actuation, metrics as _metrics
+from .controllers import CONTROLLERS, ControlContext, make_controller
+from .rig import RigParams, RigPhysics, compile_rig
+from .scenario import Scenario, make_scenario_road
+from .task import RigTask
+from . import assets
+
+__all__ = ["simulate", "simulate_run", "Result", "RunResult", "SimulationError"]
+
+
+class SimulationError(RuntimeError):
+    """A run diverged or MuJoCo raised a warning; names scenario, run and time."""
+
+
+@dataclass
+class RunResult:
+    """One controller's run: timeseries columns (SI) and metrics."""
+
+    name: str
+    controller: str
+    timeseries: dict[str, np.ndarray]
+    metrics: dict[str, float]
+    rig: dict[str, float]
+    wall_time: float = 0.0
+
+
+@dataclass
+class Result:
+    scenario: Scenario
+    runs: dict[str, RunResult]
+    wall_time: float
+    comparison: tuple[str, str] | None = None  # (markdown, csv)
+    reductions: dict = field(default_factory=dict)
+
+
+def _build(sc: Scenario, ctrl_cfg):
+    cls = CONTROLLERS[ctrl_cfg.kind]
+    if cls.needs_actuator:
+        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.model_dump(exclude={"kind"}))
+    else:
+        adapter = actuation.NoActuator()
+    mjcf = assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
+    model = compile_rig(mjcf, sc.rig.params, sc.rig.overrides(), sc.sim.timestep,
+                        sc.sim.integrator, spec_hook=adapter.spec_hook)
+    nominal = RigParams.from_model(compile_rig(mjcf, sc.rig.params, None))
+    ctx = ControlContext(dt=sc.sim.control_timestep, nominal_sprung_mass=nominal.sprung_mass)
+    params = ctrl_cfg.model_dump(exclude={"kind", "name"})
+    controller = make_controller(ctrl_cfg.kind, params, ctx)
+    return model, adapter, controller
+
+
+def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
+    """Run the scenario's controller number ``index``."""
+    ctrl_cfg = sc.controllers[index]
+    name = ctrl_cfg.name or ctrl_cfg.kind
+    t0 = time.perf_counter()
+    model, adapter, controller = _build(sc, ctrl_cfg)
+    physics = RigPhysics.from_mj_model(model)
+    n = sc.n_control_steps
+    n_sub = sc.sim.n_sub_steps
+    task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter)
+    env = control.Environment(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
+    f_cmd = np.zeros(n + 1)
+    sig_names = type(controller).signal_names
+    sig = np.zeros((n + 1, len(sig_names)))
+    controller.reset()
+    step = env.step
+    with task.callbacks(physics):
+        obs = env.reset().observation
+        task.start_trace(physics)
+        k = 0
+        try:
+            for k in range(n):
+                f = controller(obs)
+                f_cmd[k] = f
+                if sig_names:
+                    sig[k] = controller.signals()
+                obs = step(f).observation
+        except control.PhysicsError as exc:
+            raise SimulationError(
+                f"scenario {sc.name!r}, run {name!r}: the simulation diverged at t = "
+                f"{physics.data.time:.4f} s (control step {k}); state qpos = {physics.data.qpos.tolist()}, "
+                f"qvel = {physics.data.qvel.tolist()}; {exc}") from None
+    f_cmd[n] = f_cmd[n - 1] if n else 0.0
+    if sig_names and n:
+        sig[n] = sig[n - 1]
+    ts = task.columns(physics, f_cmd)
+    for j, s in enumerate(sig_names):
+        ts[s] = sig[:, j].copy()
+    bad = [c for c, v in ts.items() if not np.all(np.isfinite(v))]
+    if bad:
+        t_bad = ts["t"][np.argmax(~np.isfinite(ts[bad[0]]))]
+        raise SimulationError(f"scenario {sc.name!r}, run {name!r}: non-finite {bad} from t = {t_bad:.4f} s")
+    rigp = physics.rig
+    m = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=sc.sim.control_timestep)
+    return RunResult(name=name, controller=ctrl_cfg.kind, timeseries=ts, metrics=m,
+                     rig=rigp.as_dict(), wall_time=time.perf_counter() - t0)
+
+
+def simulate(sc: Scenario, progress: bool = False) -> Result:
+    """Run every controller of the scenario on the same road; compare them."""
+    t0 = time.perf_counter()
+    runs = {}
+    names = sc.run_names()
+    iterator = range(len(sc.controllers))
+    if progress and len(names) > 1:
+        from tqdm import tqdm
+        iterator = tqdm(iterator, desc=sc.name, unit="run", leave=False)
+    for i in iterator:
+        r = simulate_run(sc, i)
+        runs[r.name] = r
+    result = Result(scenario=sc, runs=runs, wall_time=time.perf_counter() - t0)
+    if len(runs) > 1:
+        by_run = {k: r.metrics for k, r in runs.items()}
+        kinds = {k: r.controller for k, r in runs.items()}
+        result.comparison = _metrics.comparison_table(by_run, kinds)
+    return result

@@ -1,0 +1,210 @@
+"""The dm_control Task of the rig: prescribes the road, wires the actuator, observes.
+
+One control step of ``control.Environment``::
+
+    before_step   the actuator command (the action) is handed to the actuator
+    physics.step  n_sub RK4 steps of the mechanics *and* the actuator states;
+                  the stage callback below runs at every RK4 stage
+    after_step    one row of the ground-truth trace is stored
+    observation   the sensor readings a real rig computer would see
+
+The stage callback (MuJoCo's ``mjcb_control``, process-global, installed only
+inside :meth:`RigTask.callbacks`) does two things at every RK4 stage:
+
+* the road piston: writes the drive force that gives the piston exactly the
+  prescribed acceleration z_r''(t_stage) given the tyre's reaction, so its
+  position and velocity follow z_r, z_r' to RK4 accuracy (no servo lag).  The
+  stages of one step are at t, t+h/2, t+h/2, t+h, so the road is sampled once on
+  a half-step grid before the run and looked up by index;
+  At every control step the piston's position and velocity are also set to
+  the exact z_r, z_r' (removing RK4's ~1e-8 m integration error on a 6 cm
+  edge), so at the sampling instants the road is exact;
+* the actuator: lets the adapter write the strut force from its states
+  (``afc_mujoco.actuation``).
+
+The callback is pure in the state (MuJoCo may evaluate it at trial states), so
+RK4's four calls per step have no side effects.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+from . import rig as _rig
+
+__all__ = ["RigTask", "OBSERVATION_KEYS", "TRACE_COLUMNS"]
+
+#: What the controller sees each control step (sensor readings, SI).
+OBSERVATION_KEYS = ("t", "body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_act")
+#: Ground-truth columns of the trace, in order.
+TRACE_COLUMNS = ("t", "z_r", "z_s", "z_u", "body_acc", "susp_defl", "tyre_defl",
+                 "tyre_force", "f_act", "f_cmd")
+
+
+class RigTask(control.Task):
+    """Task of the quarter-car rig.
+
+    Args:
+      road: a road profile, ``road(t) -> (z, zd, zdd)`` on arrays [m, m/s, m/s^2].
+      n_control_steps: number of control steps of the run (for the trace).
+      physics_timestep: h [s]; n_sub_steps: physics steps per control step.
+      adapter: the actuator adapter (afc_mujoco.actuation).
+    """
+
+    def __init__(self, road, n_control_steps: int, physics_timestep: float, n_sub_steps: int,
+                 adapter, random=None):
+        super().__init__()
+        self._adapter = adapter
+        n_phys = n_control_steps * n_sub_steps
+        self._half = 0.5 * physics_timestep
+        self._inv_half = 1.0 / self._half
+        t_half = np.arange(2 * n_phys + 4) * self._half
+        z, zd, zdd = road(t_half)
+        self._road_z, self._road_zd = float(z[0]), float(zd[0])
+        self._road_zq = np.ascontiguousarray(z, dtype=float)
+        self._road_zdq = np.ascontiguousarray(zd, dtype=float)
+        self._road_zdd = np.ascontiguousarray(zdd, dtype=float)
+        self._n = n_control_steps + 1
+        self.trace = np.zeros((self._n, 8))  # t, z_s, z_u, z_r, body_acc(true), f_act, ten_tyre, -
+        self._k = 0
+
+    # ---- dm_control hooks -------------------------------------------------
+    def initialize_episode(self, physics):
+        m, d = physics.model.ptr, physics.data.ptr
+        # Start at the loaded static equilibrium; a road that does not start at
+        # zero height shifts the whole rig with it.
+        d.qpos[:] = self._road_z
+        d.qvel[:] = 0.0
+        d.qvel[m.jnt_dofadr[m.joint(_rig.ROAD_Z).id]] = self._road_zd
+        self._adapter.initialize(physics)
+        self._bind(physics)
+
+    def before_step(self, action, physics):
+        self._adapter.apply(action, physics)
+
+    def after_step(self, physics):
+        if self._k + 1 < self._n:
+            self._k += 1
+            self._store(physics)
+
+    def get_observation(self, physics):
+        d = physics.data.ptr
+        s = d.sensordata
+        a = physics._sens
+        g = physics.rig.gravity
+        return {
+            "t": d.time,
+            # Accelerometers are zeroed at rest (the seed measures from the
+            # static equilibrium): the reading minus 1 g.
+            "body_acc": s[a["body_acc"] + 2] - g,
+            "wheel_acc": s[a["wheel_acc"] + 2] - g,
+            "susp_defl": s[a["susp_defl"]],
+            "body_disp": s[a["body_disp"]],
+            "road_disp": s[a["road_disp"]],
+            "f_act": s[a["f_act"]],
+        }
+
+    def get_reward(self, physics):
+        return 0.0
+
+    def action_spec(self, physics):
+        return specs.Array(shape=(1,), dtype=float, name="actuator_command")
+
+    # ---- trace -------------------------------------------------------------
+    def _store(self, physics):
+        d = physics.data.ptr
+        q = d.qpos
+        row = self.trace[self._k]
+        row[0] = d.time
+        row[1] = q[self._qs]
+        row[2] = q[self._qu]
+        row[3] = q[self._qr]
+        row[4] = d.qacc[self._vs]
+        row[5] = d.actuator_force[self._strut]
+        row[6] = d.ten_length[self._tyre]
+
+    def start_trace(self, physics):
+        """Store row 0 (call right after env.reset())."""
+        self._k = 0
+        self._store(physics)
+
+    def _bind(self, physics):
+        m = physics.model.ptr
+        self._qs = physics._qadr[_rig.BODY_Z]
+        self._qu = physics._qadr[_rig.WHEEL_Z]
+        self._qr = physics._qadr[_rig.ROAD_Z]
+        self._vs = int(m.jnt_dofadr[m.joint(_rig.BODY_Z).id])
+        self._strut = m.actuator(_rig.STRUT).id
+        self._tyre = m.tendon(_rig.TYRE).id
+        self._k = 0
+
+    def columns(self, physics, f_cmd: np.ndarray) -> dict[str, np.ndarray]:
+        """The trace as named columns (TRACE_COLUMNS), SI units."""
+        tr = self.trace[: self._k + 1]
+        p = physics.rig
+        z_s, z_u, z_r = tr[:, 1], tr[:, 2], tr[:, 3]
+        return {
+            "t": tr[:, 0].copy(),
+            "z_r": z_r.copy(),
+            "z_s": z_s.copy(),
+            "z_u": z_u.copy(),
+            "body_acc": tr[:, 4].copy(),
+            "susp_defl": z_s - z_u,
+            "tyre_defl": z_u - z_r,
+            "tyre_force": np.maximum(0.0, p.k_t * (p.tyre_rest - tr[:, 6])),
+            "f_act": tr[:, 5].copy(),
+            "f_cmd": np.asarray(f_cmd[: self._k + 1], dtype=float),
+        }
+
+    # ---- the stage callback ------------------------------------------------
+    @contextlib.contextmanager
+    def callbacks(self, physics):
+        """Install the per-stage callback for this physics; restore on exit."""
+        m = physics.model.ptr
+        d_own = physics.data.ptr
+        dof = int(m.jnt_dofadr[m.joint(_rig.ROAD_Z).id])
+        drive = m.actuator(_rig.ROAD_DRIVE).id
+        if m.actuator_gear[drive, 0] != 1.0 or m.dof_damping[dof] != 0.0:
+            raise _rig.RigError("road_drive must have gear 1 and road_z no damping")
+        # Slide on the world body: the mass matrix row of the piston is diagonal.
+        mass = float(m.body_subtreemass[m.body(_rig.PISTON).id] + m.dof_armature[dof])
+        zdd = self._road_zdd
+        inv_half = self._inv_half
+        bias, passive, ctrl = d_own.qfrc_bias, d_own.qfrc_passive, d_own.ctrl
+        actuate = self._adapter.stage_callback(physics)
+
+        if actuate is None:
+            def stage(m_, d_):
+                if d_ is d_own:
+                    ctrl[drive] = mass * zdd[int(d_.time * inv_half + 0.5)] + bias[dof] - passive[dof]
+        else:
+            def stage(m_, d_):
+                if d_ is d_own:
+                    ctrl[drive] = mass * zdd[int(d_.time * inv_half + 0.5)] + bias[dof] - passive[dof]
+                    actuate()
+
+        zq, zdq = self._road_zq, self._road_zdq
+        qpos, qvel = d_own.qpos, d_own.qvel
+        qadr = int(m.jnt_qposadr[m.joint(_rig.ROAD_Z).id])
+
+        def anchor():
+            k = int(d_own.time * inv_half + 0.5)
+            qpos[qadr] = zq[k]
+            qvel[dof] = zdq[k]
+
+        previous = mujoco.get_mjcb_control()
+        physics.before_forward = anchor
+        mujoco.set_mjcb_control(stage)
+        extra = self._adapter.install_callbacks(physics)
+        try:
+            yield
+        finally:
+            mujoco.set_mjcb_control(previous)
+            physics.before_forward = None
+            if extra is not None:
+                extra()
