@@ -23,6 +23,6 @@ def __getattr__(name):
         from . import scenario
         return getattr(scenario, name)
     if name in ("simulate", "SimulationError"):
-        from . import simulate as _sim
+        from . import simulation as _sim
         return getattr(_sim, name)
     raise AttributeError(name)

@@ -158,7 +158,19 @@ class Scenario(_Strict):
         return [c.name or c.kind for c in self.controllers]
 
     def road_params(self) -> dict:
-        return self.road.model_dump(exclude={"kind"})
+        """The road's parameters.  A ``seed`` only where the file sets one (else
+        the road draws from the scenario's root seed); a road ``duration`` not
+        set in the file is the rest of the run after the road's ``start``."""
+        params = self.road.model_dump(exclude={"kind"})
+        if "seed" in params and "seed" not in self.road.model_fields_set:
+            del params["seed"]
+        # Roads with a length (iso8608, chirp) span the run unless told otherwise.
+        if "duration" in params and "duration" not in self.road.model_fields_set:
+            params["duration"] = self.duration - params.get("start", 0.0)
+        return params
+
+    def road_seed(self) -> int | None:
+        return None if "seed" in self.road.model_fields_set else self.seed
 
 
 def scenario_schema() -> dict:
@@ -289,7 +301,7 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         errors.append(f"{source}: rig.params: unknown parameter set {sc.rig.params!r}; "
                       f"known: {', '.join(_rig.param_sets())}")
     try:
-        roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.seed)
+        roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
     except (ValueError, OSError) as exc:
         errors.append(f"{source}: road: {exc}")
     if errors:
@@ -310,7 +322,7 @@ def _road_params(sc: Scenario, base_dir: Path | None) -> dict:
 
 def make_scenario_road(sc: Scenario):
     """The road profile object of a validated scenario."""
-    return roads.make_road(sc.road.kind, _road_params(sc, sc._base_dir), seed=sc.seed)
+    return roads.make_road(sc.road.kind, _road_params(sc, sc._base_dir), seed=sc.road_seed())
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:

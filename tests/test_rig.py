@@ -8,7 +8,7 @@ import pytest
 
 from afc_mujoco import assets, rig
 from afc_mujoco.scenario import make_scenario_road
-from afc_mujoco.simulate import simulate_run
+from afc_mujoco.simulation import simulate_run
 
 from reference import quarter_car_reference
 

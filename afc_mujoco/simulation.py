@@ -49,6 +49,7 @@ class RunResult:
     metrics: dict[str, float]
     rig: dict[str, float]
     wall_time: float = 0.0
+    model: object = field(default=None, repr=False)  # compiled mujoco.MjModel (geometry)
 
 
 @dataclass
@@ -121,7 +122,7 @@ def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
     rigp = physics.rig
     m = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=sc.sim.control_timestep)
     return RunResult(name=name, controller=ctrl_cfg.kind, timeseries=ts, metrics=m,
-                     rig=rigp.as_dict(), wall_time=time.perf_counter() - t0)
+                     rig=rigp.as_dict(), wall_time=time.perf_counter() - t0, model=model)
 
 
 def simulate(sc: Scenario, progress: bool = False) -> Result:

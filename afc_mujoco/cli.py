@@ -1,0 +1,151 @@
+"""``afc-mujoco``: the command line, a thin layer over :func:`simulate`.
+
+Exit codes: 0 success; 2 bad input (scenario, override, MJCF) -- one line per
+problem naming file and key, nothing written; 3 the simulation failed
+(diverged) -- nothing written; 130 interrupted (Ctrl-C) -- nothing half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+SHORT_METRICS = (("body_acc_rms", "m/s²"), ("body_disp_rms", "m"), ("susp_defl_rms", "m"),
+                 ("tyre_defl_rms", "m"), ("dynamic_tyre_load_ratio", "-"), ("f_act_rms", "N"))
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="afc-mujoco", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario headless and write its outputs")
+    run.add_argument("scenario", help="scenario TOML file (see `afc-mujoco list`)")
+    run.add_argument("--out", type=Path, help="output folder [runs/<scenario name>/]")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario key, e.g. --set rig.sprung_mass=320 (repeatable)")
+    run.add_argument("--no-record", action="store_true", help="skip recording.rrd")
+
+    val = sub.add_parser("validate", help="check a scenario without running it")
+    val.add_argument("scenario")
+    val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+
+    sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
+    sub.add_parser("schema", help="print the scenario JSON schema")
+    return p
+
+
+def _resolve_scenario(name: str) -> Path:
+    p = Path(name)
+    if p.is_file():
+        return p
+    from . import assets
+    for cand in (assets.scenarios_dir() / name, assets.scenarios_dir() / f"{name}.toml"):
+        if cand.is_file():
+            return cand
+    return p
+
+
+def _print_table(result) -> None:
+    names = list(result.runs)
+    w = max(12, *(len(n) for n in names))
+    head = f"{'run':<{w}} " + " ".join(f"{k:>24}" for k, _ in SHORT_METRICS)
+    units = f"{'':<{w}} " + " ".join(f"{'[' + u + ']':>24}" for _, u in SHORT_METRICS)
+    print(head)
+    print(units)
+    for n in names:
+        m = result.runs[n].metrics
+        print(f"{n:<{w}} " + " ".join(f"{m[k]:>24.6g}" for k, _ in SHORT_METRICS))
+
+
+def _cmd_run(args) -> int:
+    from .scenario import load_scenario
+    from .simulation import simulate
+    from .outputs import write_outputs
+
+    sc = load_scenario(_resolve_scenario(args.scenario), args.overrides)
+    out = args.out if args.out is not None else Path("runs") / sc.name
+    result = simulate(sc, progress=sys.stderr.isatty())
+    files = write_outputs(result, out, record=not args.no_record)
+    _print_table(result)
+    if result.comparison is not None:
+        print()
+        print(result.comparison[0])
+    print(f"\nwrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work)")
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .scenario import load_scenario
+    sc = load_scenario(_resolve_scenario(args.scenario), args.overrides)
+    print(f"{args.scenario}: ok ({sc.name}: {len(sc.controllers)} run(s), {sc.duration} s, "
+          f"road {sc.road.kind}, {sc.n_control_steps} control steps)")
+    return 0
+
+
+def _cmd_list(args) -> int:
+    from . import assets, roads, rig, actuation
+    from .controllers import CONTROLLERS
+    root = assets.scenarios_dir()
+    print("Scenarios (afc-mujoco run <path>):")
+    for p in assets.shipped_scenarios():
+        import tomllib
+        with p.open("rb") as f:
+            desc = tomllib.load(f).get("description", "")
+        print(f"  {p.relative_to(root)}  {desc}")
+    print("\nRoad kinds ([road] kind = ...):")
+    for line in roads.describe().splitlines():
+        print(f"  {line}")
+    print("\nControllers ([[controllers]] kind = ...):")
+    for k, c in CONTROLLERS.items():
+        doc = (c.__doc__ or "").strip().splitlines()
+        print(f"  {k:<14} {doc[0] if doc else ''}")
+    print("\nActuators ([actuator] kind = ...):")
+    for k, c in actuation.ADAPTERS.items():
+        doc = (c.__doc__ or "").strip().splitlines()
+        print(f"  {k:<14} {doc[0] if doc else ''}")
+    print("\nRig parameter sets ([rig] params = ...):")
+    for name in rig.param_sets():
+        vals = rig.load_param_set(name)
+        print(f"  {name:<16} " + ", ".join(f"{k}={v:g}" for k, v in vals.items()))
+    return 0
+
+
+def _cmd_schema(args) -> int:
+    from .scenario import scenario_schema
+    print(json.dumps(scenario_schema(), indent=2))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    args = _parser().parse_args(argv)
+    from .scenario import ScenarioError
+    from .rig import RigError
+    try:
+        return {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list,
+                "schema": _cmd_schema}[args.command](args)
+    except ScenarioError as exc:
+        for line in exc.messages:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    except RigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: no output was half-written", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        from .simulation import SimulationError
+        if isinstance(exc, SimulationError):
+            print(f"error: {exc}", file=sys.stderr)
+            return 3
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())
