@@ -68,13 +68,17 @@ class RigConfig(_Strict):
     """The rig: an MJCF scene, a named parameter set and per-parameter overrides."""
 
     mjcf: str = Field("rig.xml", description="scene file: relative to the scenario, or shipped in mjcf/")
-    params: Optional[str] = Field("alleyne_hedrick", description="named parameter set (mjcf/params/), or none")
+    params: str = Field("alleyne_hedrick", description='named parameter set (mjcf/params/), or "mjcf" to keep the MJCF file\'s own values')
     sprung_mass: Optional[PositiveFloat] = Field(None, description="m_s [kg]")
     unsprung_mass: Optional[PositiveFloat] = Field(None, description="m_u [kg]")
     k_s: Optional[float] = Field(None, ge=0, description="suspension stiffness [N/m]")
     b_s: Optional[float] = Field(None, ge=0, description="suspension damping [N s/m]")
     k_t: Optional[PositiveFloat] = Field(None, description="tyre stiffness [N/m]")
     travel_limit: Optional[PositiveFloat] = Field(None, description="bump stops at +/- this suspension deflection [m]; off if absent")
+
+    def param_set(self) -> str | None:
+        """The set to apply, or None to keep the MJCF's own values."""
+        return None if self.params == "mjcf" else self.params
 
     def overrides(self) -> dict[str, float]:
         keys = ("sprung_mass", "unsprung_mass", "k_s", "b_s", "k_t", "travel_limit")
@@ -297,9 +301,9 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, base_dir)
     if not mjcf.is_file():
         errors.append(f"{source}: rig.mjcf: MJCF file not found: {mjcf}")
-    if sc.rig.params is not None and sc.rig.params not in _rig.param_sets():
+    if sc.rig.params != "mjcf" and sc.rig.params not in _rig.param_sets():
         errors.append(f"{source}: rig.params: unknown parameter set {sc.rig.params!r}; "
-                      f"known: {', '.join(_rig.param_sets())}")
+                      f"known: {', '.join(_rig.param_sets())}, or \"mjcf\"")
     try:
         roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
     except (ValueError, OSError) as exc:

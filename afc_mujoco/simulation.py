@@ -29,7 +29,7 @@ from . import actuation, metrics as _metrics
 from .controllers import CONTROLLERS, ControlContext, make_controller
 from .rig import RigParams, RigPhysics, compile_rig
 from .scenario import Scenario, make_scenario_road
-from .task import RigTask
+from .task import RigTask, TRACE_COLUMNS
 from . import assets
 
 __all__ = ["simulate", "simulate_run", "Result", "RunResult", "SimulationError"]
@@ -68,9 +68,9 @@ def _build(sc: Scenario, ctrl_cfg):
     else:
         adapter = actuation.NoActuator()
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
-    model = compile_rig(mjcf, sc.rig.params, sc.rig.overrides(), sc.sim.timestep,
+    model = compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides(), sc.sim.timestep,
                         sc.sim.integrator, spec_hook=adapter.spec_hook)
-    nominal = RigParams.from_model(compile_rig(mjcf, sc.rig.params, None))
+    nominal = RigParams.from_model(compile_rig(mjcf, sc.rig.param_set(), None))
     ctx = ControlContext(dt=sc.sim.control_timestep, nominal_sprung_mass=nominal.sprung_mass)
     params = ctrl_cfg.model_dump(exclude={"kind", "name"})
     controller = make_controller(ctrl_cfg.kind, params, ctx)
@@ -89,7 +89,7 @@ def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
     task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter)
     env = control.Environment(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
     f_cmd = np.zeros(n + 1)
-    sig_names = type(controller).signal_names
+    sig_names = tuple(controller.signal_names)
     sig = np.zeros((n + 1, len(sig_names)))
     controller.reset()
     step = env.step
@@ -115,7 +115,7 @@ def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
     ts = task.columns(physics, f_cmd)
     for j, s in enumerate(sig_names):
         ts[s] = sig[:, j].copy()
-    bad = [c for c, v in ts.items() if not np.all(np.isfinite(v))]
+    bad = [c for c in TRACE_COLUMNS if not np.all(np.isfinite(ts[c]))]
     if bad:
         t_bad = ts["t"][np.argmax(~np.isfinite(ts[bad[0]]))]
         raise SimulationError(f"scenario {sc.name!r}, run {name!r}: non-finite {bad} from t = {t_bad:.4f} s")

@@ -1,7 +1,11 @@
-"""Controllers by name (see :mod:`afc_mujoco.controllers.base` for the protocol)."""
+"""Controllers by name (see :mod:`afc_mujoco.controllers.base` for the protocol).
+
+Registered kinds: ``passive``, ``pid``, ``skyhook``, ``afc``, ``pid_afc``,
+``skyhook_afc`` and ``schedule`` (controllers switched by time within a run).
+"""
 
 from .base import CONTROLLERS, ControlContext, Controller, ParamsBase, register
-from . import passive  # noqa: F401  (registers)
+from . import passive, pid, skyhook, afc, schedule  # noqa: F401  (register)
 
 __all__ = ["CONTROLLERS", "ControlContext", "Controller", "ParamsBase", "register", "make_controller"]
 

@@ -7,6 +7,8 @@ from .base import Controller, ParamsBase, register
 
 @register
 class Passive(Controller):
+    """No strut: the conventional spring-damper suspension."""
+
     kind = "passive"
     open_loop = True
     needs_actuator = False

@@ -1,0 +1,230 @@
+"""Active Force Control (Hewit & Burdess 1981; seed eqs. 4, 9-12).
+
+The body obeys  m_s z_s'' = F_a + Q,  with F_a the strut force and Q every
+other force on it (spring, damper, bump stops: the disturbance the road
+transmits).  From the *measured* strut force F_a' (load cell) and body
+acceleration a' (accelerometer) and an *estimated* mass M', the AFC element
+forms the seed's Q' (eq. 10)
+
+    Q' = F_a' - M' a'          (= -Q when M' = m_s: minus the disturbance)
+
+and adds it, through H = G_a^-1 (the inverse of the actuator's transfer from
+command to force; for a static gain its reciprocal), to the outer controller's
+force command:
+
+    f_cmd = F_outer + H Q'.
+
+Sign convention: forces positive upward on the body (strut extension); Q' is
+the force the strut must add to cancel the disturbance.
+
+Sampling (the one-sample delay): at t_k the loop reads F_a'(t_k) and a'(t_k) --
+both produced by the command held since t_{k-1} -- and the new command acts from
+t_k to t_{k+1}.  With an ideal actuator the force recursion is
+
+    u_k = (1 - M'/m_s) u_{k-1} + F_outer,k - (M'/m_s) Q_k,
+
+so the sampled loop is stable for 0 < M'/m_s < 2 and dead-beat at M' = m_s;
+the disturbance is cancelled one sample late (a sharp road edge gets through for
+one control period).
+
+Mass estimators (components, see :class:`ConstantMass`, :class:`IterativeMass`):
+
+* ``constant`` -- the seed's "crude approximation": M' = mass_ratio × the
+  nominal m_s (or an explicit ``mass`` [kg]);
+* ``ilc`` -- iterative learning after Kwek et al. (2003) / Mailah: the run is
+  cut into learning iterations of ``iteration`` seconds; after iteration j the
+  estimate is updated with the P-type law M'_{j+1} = M'_j + Φ·‖e‖_j, where
+  ‖e‖_j is the RMS of the measured outer-loop error (set value − body LVDT)
+  over the iteration, clipped to [mass_min, mass_max].  The error norm does
+  not tell the sign of the mass error, so the law only raises M' -- start it
+  low (the safe side: M' > 2 m_s is unstable) -- and it settles as the error
+  falls.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, Optional
+
+from pydantic import Field
+
+from .base import Controller, ParamsBase, register
+from .pid import PIDParams, pid_core
+from .skyhook import LeakyIntegrator, SkyhookParams
+
+__all__ = ["AFCParams", "MassParams", "AFCElement", "ConstantMass", "IterativeMass", "AFC", "PIDAFC",
+           "SkyhookAFC", "make_mass_estimator"]
+
+
+class MassParams(ParamsBase):
+    method: Literal["constant", "ilc"] = Field("constant", description="estimated-mass method")
+    mass_ratio: float = Field(1.0, ge=0, description="M'/nominal m_s (constant; the initial value for ilc)")
+    mass: Optional[float] = Field(None, ge=0, description="explicit M' [kg] (overrides mass_ratio)")
+    learning_rate: float = Field(2.0e4, ge=0, description="ilc: Φ [kg per m of RMS error]")
+    iteration: float = Field(1.0, gt=0, description="ilc: length of one learning iteration [s]")
+    mass_min: float = Field(0.0, ge=0, description="ilc: lower clip [kg]")
+    mass_max: Optional[float] = Field(None, gt=0, description="ilc: upper clip [kg] (default 1.5 × nominal m_s)")
+
+
+class AFCParams(ParamsBase):
+    estimator: MassParams = MassParams()
+    h_gain: float = Field(1.0, description="H = 1/G_a for a static actuator gain [-]")
+    force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
+
+
+class ConstantMass:
+    def __init__(self, mass: float):
+        self.mass = mass
+
+    def reset(self):
+        pass
+
+    def update(self, t: float, error: float) -> float:
+        return self.mass
+
+
+class IterativeMass:
+    """P-type iterative learning of M' over fixed-length iterations (see module doc)."""
+
+    def __init__(self, mass0: float, rate: float, iteration: float, dt: float, lo: float, hi: float):
+        self.mass0, self.rate, self.lo, self.hi = mass0, rate, lo, hi
+        self.n_iter = max(1, int(round(iteration / dt)))
+        self.reset()
+
+    def reset(self):
+        self.mass = self.mass0
+        self.k = 0
+        self.sq = 0.0
+        self.history = []
+
+    def update(self, t: float, error: float) -> float:
+        self.sq += error * error
+        self.k += 1
+        if self.k == self.n_iter:
+            norm = math.sqrt(self.sq / self.n_iter)
+            self.mass = min(self.hi, max(self.lo, self.mass + self.rate * norm))
+            self.history.append((t, norm, self.mass))
+            self.k = 0
+            self.sq = 0.0
+        return self.mass
+
+
+def make_mass_estimator(p: MassParams, nominal_mass: float, dt: float):
+    m0 = p.mass if p.mass is not None else p.mass_ratio * nominal_mass
+    if p.method == "constant":
+        return ConstantMass(m0)
+    hi = p.mass_max if p.mass_max is not None else 1.5 * nominal_mass
+    return IterativeMass(m0, p.learning_rate, p.iteration, dt, p.mass_min, hi)
+
+
+class AFCElement:
+    """The AFC loop: ``__call__(f_act, body_acc, error, t) -> H·Q'`` [N]."""
+
+    def __init__(self, p: AFCParams, nominal_mass: float, dt: float):
+        self.h = p.h_gain
+        self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
+        self.mass = self.estimator.update(0.0, 0.0) if isinstance(self.estimator, ConstantMass) else \
+            self.estimator.mass0
+        self.q = 0.0
+
+    def reset(self):
+        self.estimator.reset()
+        self.mass = getattr(self.estimator, "mass", self.mass)
+        self.q = 0.0
+
+    def __call__(self, f_act: float, body_acc: float, error: float = 0.0, t: float = 0.0) -> float:
+        self.q = f_act - self.mass * body_acc        # Q' with the mass used so far
+        self.mass = self.estimator.update(t, error)  # then learn for the next sample
+        return self.h * self.q
+
+
+def _saturate(f: float, limit: float | None) -> float:
+    if limit is None:
+        return f
+    return limit if f > limit else (-limit if f < -limit else f)
+
+
+class _AFCBase(Controller):
+    signal_names = ("mass_estimate", "afc_force")
+
+    def _make_afc(self):
+        self.afc = AFCElement(self.params.afc, self.context.nominal_sprung_mass, self.context.dt)
+
+    def signals(self):
+        return (self.afc.mass, self.afc.h * self.afc.q)
+
+
+@register
+class AFC(_AFCBase):
+    """AFC alone: f_cmd = H·(F_a' - M' a') (no outer controller)."""
+
+    kind = "afc"
+
+    class Params(ParamsBase):
+        afc: AFCParams = AFCParams()
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self._make_afc()
+
+    def reset(self):
+        self.afc.reset()
+
+    def __call__(self, obs) -> float:
+        f = self.afc(obs["f_act"], obs["body_acc"], -obs["body_disp"], obs["t"])
+        return _saturate(f, self.params.afc.force_limit)
+
+
+@register
+class PIDAFC(_AFCBase):
+    """PID on body displacement plus the AFC loop (seed appendix A, ch. 5-7)."""
+
+    kind = "pid_afc"
+
+    class Params(ParamsBase):
+        pid: PIDParams = PIDParams()
+        afc: AFCParams = AFCParams()
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.pid = pid_core(params.pid, context.dt)
+        self._make_afc()
+
+    def reset(self):
+        self.pid.reset()
+        self.afc.reset()
+
+    def __call__(self, obs) -> float:
+        r = self.params.pid.setpoint
+        f = self.pid(obs["body_disp"], r) + self.afc(obs["f_act"], obs["body_acc"], r - obs["body_disp"], obs["t"])
+        return _saturate(f, self.params.afc.force_limit)
+
+
+@register
+class SkyhookAFC(_AFCBase):
+    """Skyhook + AFC under an outer PID (seed ch. 7 eq. 12; SANAFC without its networks)."""
+
+    kind = "skyhook_afc"
+
+    class Params(ParamsBase):
+        pid: PIDParams = PIDParams()
+        skyhook: SkyhookParams = SkyhookParams()
+        afc: AFCParams = AFCParams()
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.pid = pid_core(params.pid, context.dt)
+        self.vel = LeakyIntegrator(context.dt, params.skyhook.tau_leak)
+        self._make_afc()
+
+    def reset(self):
+        self.pid.reset()
+        self.vel.reset()
+        self.afc.reset()
+
+    def __call__(self, obs) -> float:
+        r = self.params.pid.setpoint
+        f_sky = -self.params.skyhook.b_sky * self.vel(obs["body_acc"])
+        f = (self.pid(obs["body_disp"], r) + f_sky
+             + self.afc(obs["f_act"], obs["body_acc"], r - obs["body_disp"], obs["t"]))
+        return _saturate(f, self.params.afc.force_limit)
