@@ -1,0 +1,298 @@
+"""Ride and handling metrics of one run, ISO 2631-1 Wk comfort weighting, comparisons.
+
+Displacements (z_s, z_u, z_r) are measured from the loaded static equilibrium, so
+RMS and peak values are taken about zero, not about the record's mean.  Peak is
+max |x|.  Units: displacements and deflections [m], accelerations [m/s²], forces
+[N], times [s]; ``dynamic_tyre_load_ratio`` is dimensionless.
+
+The Wk weighting (ISO 2631-1:1997 Annex A, vertical, seated) is the product of
+four analog second-order sections — band limits (high-pass 0.4 Hz, low-pass
+100 Hz, Butterworth Q = 1/√2), a–v transition (f3 = f4 = 12.5 Hz, Q4 = 0.63) and
+the upward step (f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91) — discretised by
+the bilinear transform with every corner frequency pre-warped.  At fs = 1000 Hz
+the digital filter is within 0.8 % of the analog one up to 63 Hz (3.3 % at 100 Hz);
+the analog one is within 0.1 % of the standard's table.  A signal sampled at fs
+holds nothing above fs/2: when the 100 Hz band limit is at or above Nyquist
+(fs <= 200 Hz, e.g. the seed's 100 Hz rig) that section is omitted (a
+:class:`WkBandLimitWarning` says so); near Nyquist the bilinear transform
+compresses the response, so at fs = 100 Hz the digital Wk is within 0.5 % of
+the standard up to 10 Hz, 2.8 % low at 16 Hz and 32 % low at 31.5 Hz.  Sample at
+1 kHz (the physics rate) for the weighted RMS whenever the run allows.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Mapping
+
+import numpy as np
+from scipy import signal
+
+__all__ = [
+    "METRIC_KEYS",
+    "TABLE_METRICS",
+    "WkBandLimitWarning",
+    "wk_analog",
+    "wk_magnitude",
+    "wk_filter",
+    "wk_weight",
+    "wk_weighted_rms",
+    "compute_metrics",
+    "reductions",
+    "undefined_reason",
+    "comparison_table",
+]
+
+METRIC_KEYS = (
+    "body_disp_rms", "body_disp_peak", "body_acc_rms", "body_acc_peak",
+    "susp_defl_rms", "susp_defl_peak", "tyre_defl_rms", "tyre_defl_peak",
+    "dynamic_tyre_load_ratio", "f_act_rms", "f_act_peak", "lift_off_time", "body_acc_wk_rms",
+)
+
+# Metrics of the comparison table, with units.
+TABLE_METRICS = {
+    "body_disp_rms": "m", "body_disp_peak": "m", "body_acc_rms": "m/s²", "body_acc_peak": "m/s²",
+    "susp_defl_rms": "m", "susp_defl_peak": "m", "tyre_defl_rms": "m", "tyre_defl_peak": "m",
+    "dynamic_tyre_load_ratio": "-",
+}
+
+# ISO 2631-1:1997 Annex A, Wk: corner frequencies [Hz] and quality factors.
+_F1, _F2, _Q1 = 0.4, 100.0, 1.0 / math.sqrt(2.0)
+_F3, _F4, _Q4 = 12.5, 12.5, 0.63
+_F5, _Q5, _F6, _Q6 = 2.37, 0.91, 3.35, 0.91
+
+
+class WkBandLimitWarning(UserWarning):
+    """The 100 Hz band limit of Wk is at or above Nyquist and was left out."""
+
+
+def _wk_sections(w: Mapping[str, float], upper_band_limit: bool = True) -> list[tuple[list, list]]:
+    """Analog sections (b, a), coefficients of s in descending powers; ``w``: ω [rad/s] by corner."""
+    w1, w2, w3, w4, w5, w6 = (w[k] for k in ("f1", "f2", "f3", "f4", "f5", "f6"))
+    sections = [
+        ([1.0, 0.0, 0.0], [1.0, w1 / _Q1, w1 * w1]),                   # high-pass 0.4 Hz
+        ([w4 * w4 / w3, w4 * w4], [1.0, w4 / _Q4, w4 * w4]),           # a-v transition
+        ([1.0, w5 / _Q5, w5 * w5], [1.0, w6 / _Q6, w6 * w6]),           # upward step
+    ]
+    if upper_band_limit:
+        sections.append(([w2 * w2], [1.0, w2 / _Q1, w2 * w2]))          # low-pass 100 Hz
+    return sections
+
+
+def _omegas(prewarp_fs: float | None = None) -> dict[str, float]:
+    freqs = {"f1": _F1, "f2": _F2, "f3": _F3, "f4": _F4, "f5": _F5, "f6": _F6}
+    if prewarp_fs is None:
+        return {k: 2.0 * math.pi * f for k, f in freqs.items()}
+    # ω' = 2 fs tan(π f / fs): the bilinear transform maps ω' exactly onto 2π f.
+    return {k: 2.0 * prewarp_fs * math.tan(math.pi * f / prewarp_fs) if f < prewarp_fs / 2 else math.inf
+            for k, f in freqs.items()}
+
+
+def wk_analog() -> tuple[np.ndarray, np.ndarray]:
+    """Analog Wk as a transfer function (b, a) in s [rad/s], descending powers."""
+    b, a = np.array([1.0]), np.array([1.0])
+    for bs, as_ in _wk_sections(_omegas()):
+        b, a = np.polymul(b, bs), np.polymul(a, as_)
+    return b, a
+
+
+def wk_magnitude(f: np.ndarray) -> np.ndarray:
+    """|Wk| of the analog weighting at frequencies ``f`` [Hz] (dimensionless)."""
+    s = 2j * math.pi * np.asarray(f, dtype=float)
+    h = np.ones_like(s)
+    for bs, as_ in _wk_sections(_omegas()):
+        h = h * np.polyval(bs, s) / np.polyval(as_, s)
+    return np.abs(h)
+
+
+def wk_filter(fs: float) -> np.ndarray:
+    """Digital Wk for sampling rate ``fs`` [Hz] as second-order sections (``scipy.signal.sosfilt``).
+
+    Bilinear transform with each corner frequency pre-warped.  The 100 Hz
+    band-limiting low-pass is omitted with a :class:`WkBandLimitWarning` when
+    fs <= 200 Hz.  Raises ValueError when fs <= 25 Hz (the 12.5 Hz a–v transition
+    is not representable).
+    """
+    fs = float(fs)
+    if not math.isfinite(fs) or fs <= 2.0 * _F3:
+        raise ValueError(f"wk_filter: fs must be > {2 * _F3:g} Hz to represent the Wk weighting, got {fs!r}")
+    upper = _F2 < fs / 2.0
+    if not upper:
+        warnings.warn(f"Wk at fs = {fs:g} Hz: the {_F2:g} Hz band limit is at or above Nyquist "
+                      f"({fs / 2:g} Hz) and is omitted", WkBandLimitWarning, stacklevel=2)
+    sos = []
+    for bs, as_ in _wk_sections(_omegas(fs), upper_band_limit=upper):
+        bz, az = signal.bilinear(bs, as_, fs)
+        bz = np.pad(bz, (3 - len(bz), 0)) if len(bz) < 3 else bz
+        az = np.pad(az, (3 - len(az), 0)) if len(az) < 3 else az
+        sos.append(np.concatenate([bz, az]) / az[0])
+    return np.array(sos)
+
+
+def wk_weight(acc: np.ndarray, fs: float) -> np.ndarray:
+    """Wk-weighted acceleration [m/s²]; causal filter from rest (the rig starts at equilibrium)."""
+    return signal.sosfilt(wk_filter(fs), np.asarray(acc, dtype=float))
+
+
+def wk_weighted_rms(acc: np.ndarray, fs: float) -> float:
+    """RMS [m/s²] of the Wk-weighted acceleration ``acc`` [m/s²] sampled at ``fs`` [Hz]."""
+    aw = wk_weight(acc, fs)
+    return float(np.sqrt(np.mean(aw * aw)))
+
+
+# --------------------------------------------------------------------------- one run
+
+_REQUIRED = ("t", "z_s", "body_acc", "susp_defl", "tyre_defl", "tyre_force", "f_act")
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x)))
+
+
+def _peak(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x)))
+
+
+def compute_metrics(ts: Mapping[str, np.ndarray], *, static_tyre_load: float, dt: float,
+                    t_start: float = 0.0) -> dict[str, float]:
+    """Metrics of one run from its time series.
+
+    ts: columns ``t`` [s], ``z_s`` body displacement [m], ``body_acc`` [m/s²],
+        ``susp_defl`` = z_s − z_u [m], ``tyre_defl`` = z_u − z_r [m], ``tyre_force``
+        total tyre force [N] (>= 0, 0 when the tyre has lifted off), ``f_act``
+        actuator force [N]; ``z_r``, ``z_u``, ``f_cmd`` may be present and are not
+        used.  Displacements from the loaded static equilibrium.
+    static_tyre_load: static tyre force (m_s + m_u) g [N], > 0.
+    dt: sampling interval of the columns [s] (uniform).
+    t_start: samples with t >= t_start [s] enter the statistics; the Wk filter
+        runs over the whole record so it has settled by then.
+
+    Returns the keys of :data:`METRIC_KEYS`: RMS and peak of body displacement,
+    body acceleration, suspension and tyre deflection and actuator force,
+    ``dynamic_tyre_load_ratio`` = RMS(tyre_force − static_tyre_load) /
+    static_tyre_load, ``lift_off_time`` = time with tyre_force <= 0 [s], and
+    ``body_acc_wk_rms`` the ISO 2631-1 Wk-weighted RMS body acceleration [m/s²].
+    """
+    missing = [c for c in _REQUIRED if c not in ts]
+    if missing:
+        raise ValueError(f"compute_metrics: missing column(s) {', '.join(missing)}; got {', '.join(ts)}")
+    cols = {c: np.asarray(ts[c], dtype=float) for c in _REQUIRED}
+    n = cols["t"].shape
+    for c, x in cols.items():
+        if x.ndim != 1 or x.shape != n:
+            raise ValueError(f"compute_metrics: column {c!r} has shape {x.shape}, 't' has {n}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"compute_metrics: column {c!r} has non-finite values "
+                             f"(first at t = {cols['t'][~np.isfinite(x)][0]:g} s)")
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"compute_metrics: dt must be > 0 [s], got {dt!r}")
+    if not (static_tyre_load > 0 and math.isfinite(static_tyre_load)):
+        raise ValueError(f"compute_metrics: static_tyre_load must be > 0 [N], got {static_tyre_load!r}")
+    t = cols["t"]
+    if t.size < 2:
+        raise ValueError(f"compute_metrics: need at least 2 samples, got {t.size}")
+    if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9 * dt):
+        raise ValueError(f"compute_metrics: t is not sampled uniformly at dt = {dt:g} s")
+    sel = t >= t_start
+    if not np.any(sel):
+        raise ValueError(f"compute_metrics: no samples at t >= t_start = {t_start:g} s (t ends at {t[-1]:g} s)")
+
+    wk = wk_weight(cols["body_acc"], 1.0 / dt)[sel]
+    x = {c: v[sel] for c, v in cols.items()}
+    dyn = x["tyre_force"] - static_tyre_load
+    out = {}
+    for key, col in (("body_disp", "z_s"), ("body_acc", "body_acc"), ("susp_defl", "susp_defl"),
+                     ("tyre_defl", "tyre_defl")):
+        out[f"{key}_rms"] = _rms(x[col])
+        out[f"{key}_peak"] = _peak(x[col])
+    out["dynamic_tyre_load_ratio"] = _rms(dyn) / static_tyre_load
+    out["f_act_rms"] = _rms(x["f_act"])
+    out["f_act_peak"] = _peak(x["f_act"])
+    out["lift_off_time"] = float(np.count_nonzero(x["tyre_force"] <= 0.0) * dt)
+    out["body_acc_wk_rms"] = _rms(wk)
+    return {k: out[k] for k in METRIC_KEYS}
+
+
+# --------------------------------------------------------------------------- comparisons
+
+
+def undefined_reason(x: float | None, x_base: float | None) -> str | None:
+    """Why the % reduction of ``x`` against ``x_base`` is undefined, or None if it is defined."""
+    if x_base is None:
+        return "missing in the baseline"
+    if x is None:
+        return "missing in the run"
+    if not (math.isfinite(x) and math.isfinite(x_base)):
+        return "not finite"
+    if x_base == 0.0:
+        return "baseline is 0"
+    return None
+
+
+def reductions(metrics_by_run: Mapping[str, Mapping[str, float]], baseline: str) -> dict[str, dict[str, float | None]]:
+    """% reduction of every metric of every run against run ``baseline``: 100·(1 − x/x_base).
+
+    Positive = smaller than the baseline (better for every metric here), negative
+    = larger.  None where undefined; :func:`undefined_reason` says why (baseline
+    0, missing, not finite).  The baseline's own row is all 0 (or None).
+    """
+    if baseline not in metrics_by_run:
+        raise ValueError(f"reductions: baseline run {baseline!r} not among {', '.join(metrics_by_run)}")
+    base = metrics_by_run[baseline]
+    out = {}
+    for run, m in metrics_by_run.items():
+        row = {}
+        for key in list(base) + [k for k in m if k not in base]:
+            x, xb = m.get(key), base.get(key)
+            row[key] = None if undefined_reason(x, xb) else 100.0 * (1.0 - x / xb)
+        out[run] = row
+    return out
+
+
+def _find_baseline(name: str, runs: list[str], controllers: Mapping[str, str]) -> str | None:
+    if name in runs:
+        return name
+    return next((r for r in runs if controllers.get(r) == name), None)
+
+
+def comparison_table(metrics_by_run: Mapping[str, Mapping[str, float]],
+                     controllers: Mapping[str, str] | None = None) -> tuple[str, str]:
+    """Markdown and CSV table: one row per run, RMS and peak of body displacement,
+    body acceleration, suspension and tyre deflection and the dynamic tyre load
+    ratio, then their % reduction against the ``passive`` and the ``pid`` run when
+    present.  A baseline is the run of that name, else the first run whose
+    controller kind (``controllers``: run → kind) is that name.  Undefined
+    reductions are 'n/a' in markdown and empty in CSV.
+    """
+    controllers = dict(controllers or {})
+    runs = list(metrics_by_run)
+    baselines = [(b, r) for b in ("passive", "pid") if (r := _find_baseline(b, runs, controllers))]
+    red = {b: reductions(metrics_by_run, r) for b, r in baselines}
+
+    md_head = ["run"] + [f"{k} [{u}]" for k, u in TABLE_METRICS.items()]
+    csv_head = ["run"] + list(TABLE_METRICS)
+    for b, r in baselines:
+        md_head += [f"{k} vs {r} [%]" for k in TABLE_METRICS]
+        csv_head += [f"{k}_reduction_vs_{b}_pct" for k in TABLE_METRICS]
+
+    md_rows, csv_rows = [], []
+    for run in runs:
+        vals = [metrics_by_run[run].get(k) for k in TABLE_METRICS]
+        md = [run] + ["n/a" if v is None else f"{v:.4g}" for v in vals]
+        cs = [run] + ["" if v is None else repr(float(v)) for v in vals]
+        for b, _ in baselines:
+            pct = [red[b][run].get(k) for k in TABLE_METRICS]
+            md += ["n/a" if p is None else f"{p:.1f}" for p in pct]
+            cs += ["" if p is None else f"{p:.6g}" for p in pct]
+        md_rows.append(md)
+        csv_rows.append(cs)
+
+    markdown = "\n".join(["| " + " | ".join(md_head) + " |", "|" + "---|" * len(md_head)]
+                         + ["| " + " | ".join(r) + " |" for r in md_rows]) + "\n"
+    csv_text = "\n".join(",".join(_csv_field(c) for c in row) for row in [csv_head] + csv_rows) + "\n"
+    return markdown, csv_text
+
+
+def _csv_field(s: str) -> str:
+    return '"' + s.replace('"', '""') + '"' if any(c in s for c in ',"\n') else s
