@@ -164,12 +164,12 @@ class Scenario(_Strict):
     def road_params(self) -> dict:
         """The road's parameters.  A ``seed`` only where the file sets one (else
         the road draws from the scenario's root seed); a road ``duration`` not
-        set in the file is the rest of the run after the road's ``start``."""
+        set in the file is, for a chirp, the rest of the run after its ``start``."""
         params = self.road.model_dump(exclude={"kind"})
         if "seed" in params and "seed" not in self.road.model_fields_set:
             del params["seed"]
-        # Roads with a length (iso8608, chirp) span the run unless told otherwise.
-        if "duration" in params and "duration" not in self.road.model_fields_set:
+        # A chirp sweeps over the whole run unless told otherwise.
+        if self.road.kind == "chirp" and "duration" not in self.road.model_fields_set:
             params["duration"] = self.duration - params.get("start", 0.0)
         return params
 
