@@ -136,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     except RigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` & co.
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("interrupted: no output was half-written", file=sys.stderr)
         return 130

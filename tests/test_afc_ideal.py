@@ -1,0 +1,50 @@
+"""AFC with an ideal actuator at 1 kHz: the properties that make it worth having."""
+
+import tomllib
+
+import pytest
+
+from afc_mujoco import assets
+from afc_mujoco.simulation import simulate
+
+SINES = {"1.5Hz_3.5cm": {"kind": "sine", "amplitude": 0.035, "frequency": 1.5},
+         "0.8Hz_1.25cm": {"kind": "sine", "amplitude": 0.0125, "frequency": 0.8}}
+RUNS = [{"kind": "passive"}, {"kind": "pid"}, {"kind": "pid_afc"}]
+
+
+def _acc(make_scenario, road, rig):
+    res = simulate(make_scenario(road=road, rig=rig, controllers=RUNS, duration=10.0))
+    return {k: r.metrics["body_acc_rms"] for k, r in res.runs.items()}
+
+
+@pytest.mark.parametrize("param_set", ["alleyne_hedrick", "utm_rig"])
+@pytest.mark.parametrize("road", list(SINES))
+def test_pid_afc_cancels_the_road_and_is_robust_to_the_plant(make_scenario, param_set, road):
+    """Body RMS acceleration under pid_afc <= 5 % of passive; a +30 % k_s,
+    -30 % b_s plant change moves it by < 1 % of the passive RMS."""
+    with open(assets.mjcf_dir() / "params" / f"{param_set}.toml", "rb") as f:
+        base = tomllib.load(f)
+    nominal = _acc(make_scenario, SINES[road], {"params": param_set})
+    changed = _acc(make_scenario, SINES[road], {"params": param_set, "k_s": 1.3 * base["k_s"],
+                                                "b_s": 0.7 * base["b_s"]})
+    assert nominal["pid_afc"] <= 0.05 * nominal["passive"]
+    assert abs(changed["pid_afc"] - nominal["pid_afc"]) < 0.01 * nominal["passive"]
+    # the plant change is real: PID moves by more than AFC does
+    assert abs(changed["pid"] - nominal["pid"]) > abs(changed["pid_afc"] - nominal["pid_afc"])
+
+
+def test_sharp_edge_leaks_through_for_one_sample_and_falls_with_the_control_rate(make_scenario):
+    """On the 4 cm bump (50 ms quintic edges) the sampled loop lets each edge
+    through for one control period: pid_afc's RMS body acceleration, in % of
+    passive, is 74.7 / 33.6 / 15.5 / 6.4 % at 250 Hz / 500 Hz / 1 kHz / 2 kHz
+    (measured); it must fall at least 1.8x per doubling of the rate."""
+    road = {"kind": "bump", "height": 0.04, "start": 0.5, "plateau": 1.0}
+    figures = []
+    for dt in (0.004, 0.002, 0.001, 0.0005):
+        sc = make_scenario(road=road, duration=4.0, sim={"timestep": min(dt, 0.001), "control_timestep": dt},
+                           controllers=[{"kind": "passive"}, {"kind": "pid_afc"}])
+        r = simulate(sc)
+        figures.append(r.runs["pid_afc"].metrics["body_acc_rms"] / r.runs["passive"].metrics["body_acc_rms"])
+    assert figures[2] == pytest.approx(0.155, abs=0.01)  # 1 kHz: the reported figure
+    for slow, fast in zip(figures, figures[1:]):
+        assert fast < slow / 1.8
