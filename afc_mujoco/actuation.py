@@ -7,7 +7,22 @@ rig:
 * ``none``    -- no strut force at all (the passive suspension);
 * ``ideal``   -- force = command [N]; with ``tau > 0`` through MuJoCo's exact
   first-order filter (``dyntype="filterexact"``, time constant tau [s]), so the
-  lag state is integrated by MuJoCo with the mechanics.
+  lag state is integrated by MuJoCo with the mechanics;
+* ``hydraulic``, ``pneumatic`` (any model of the ``actuators`` package) --
+  :class:`ModelActuator`: the model's states are MuJoCo activations, so the
+  scenario's integrator advances them together with the mechanics.
+
+How a dynamic model is wired (measured on mujoco 4.0.1): the spec gets a second
+actuator ``strut_states`` on the suspension tendon with ``dyntype="user"``,
+``actdim`` = the model's state count and zero gain (it applies no force; its
+``ctrl`` holds the valve command).  MuJoCo's ``mjcb_act_dyn`` callback writes
+``act_dot`` from ``model.derivative(states, command, stroke, stroke_velocity)``
+(stroke = suspension tendon length z_s - z_u, its velocity), and the task's
+per-stage callback writes the ``strut`` motor's force ``model.force(states)``
+-- both at every RK4 stage, at the stage's trial state, with no side effects.
+After each control step the states are projected onto the model's
+``state_bounds`` (a fixed step can overshoot a hard bound that the continuous
+model never crosses).
 
 The adapter protocol (used by :class:`afc_mujoco.task.RigTask`):
 
@@ -17,16 +32,23 @@ The adapter protocol (used by :class:`afc_mujoco.task.RigTask`):
 ``stage_callback(physics)``   a zero-argument callable run at every RK4 stage
                               inside MuJoCo's control callback, or None;
 ``install_callbacks(physics)`` install further MuJoCo callbacks; returns a
-                              function that restores the previous ones, or None.
+                              function that restores the previous ones, or None;
+``step_hooks(physics)``       callables run once per control step after the
+                              physics steps (state projection).
 """
 
 from __future__ import annotations
+
+import math
 
 import mujoco
 
 from . import rig as _rig
 
-__all__ = ["NoActuator", "IdealActuator", "make_adapter", "ADAPTERS"]
+__all__ = ["NoActuator", "IdealActuator", "ModelActuator", "make_adapter", "ADAPTERS", "STATES_ACTUATOR"]
+
+#: Name of the zero-gain actuator that carries a dynamic model's states.
+STATES_ACTUATOR = "strut_states"
 
 
 class NoActuator:
@@ -49,6 +71,9 @@ class NoActuator:
 
     def install_callbacks(self, physics):
         return None
+
+    def step_hooks(self, physics):
+        return ()
 
 
 class IdealActuator:
@@ -84,12 +109,109 @@ class IdealActuator:
     def install_callbacks(self, physics):
         return None
 
+    def step_hooks(self, physics):
+        return ()
 
-ADAPTERS = {"none": NoActuator, "ideal": IdealActuator}
+
+class ModelActuator:
+    """A dynamic actuator model (``actuators`` package) integrated by MuJoCo."""
+
+    def __init__(self, model):
+        self.model = model
+        self.kind = model.name
+        self.command_name = model.command_name
+
+    def spec_hook(self, spec):
+        a = spec.add_actuator()
+        a.name = STATES_ACTUATOR
+        a.trntype = mujoco.mjtTrn.mjTRN_TENDON
+        a.target = _rig.SUSPENSION
+        a.dyntype = mujoco.mjtDyn.mjDYN_USER
+        a.actdim = self.model.n_states
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.gainprm[0] = 0.0
+        a.biastype = mujoco.mjtBias.mjBIAS_NONE
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+    def _bind(self, physics):
+        m = physics.model.ptr
+        self._sid = m.actuator(STATES_ACTUATOR).id
+        self._adr = int(m.actuator_actadr[self._sid])
+        self._strut = m.actuator(_rig.STRUT).id
+        self._ten = m.tendon(_rig.SUSPENSION).id
+
+    def initialize(self, physics):
+        self._bind(physics)
+        d = physics.data.ptr
+        d.ctrl[:] = 0.0
+        n = self.model.n_states
+        d.act[self._adr:self._adr + n] = self.model.initial_state(0.0)
+        d.ctrl[self._strut] = self.model.force(d.act[self._adr:self._adr + n].tolist())
+
+    def apply(self, action, physics):
+        physics.data.ptr.ctrl[self._sid] = action
+
+    def stage_callback(self, physics):
+        self._bind(physics)
+        d = physics.data.ptr
+        act, ctrl = d.act, d.ctrl
+        lo, hi = self._adr, self._adr + self.model.n_states
+        strut = self._strut
+        force = self.model.force
+
+        def write_force():
+            ctrl[strut] = force(act[lo:hi].tolist())
+
+        return write_force
+
+    def install_callbacks(self, physics):
+        self._bind(physics)
+        d_own = physics.data.ptr
+        act, act_dot, ctrl = d_own.act, d_own.act_dot, d_own.ctrl
+        ten_len, ten_vel = d_own.ten_length, d_own.ten_velocity
+        sid, ten = self._sid, self._ten
+        lo, hi = self._adr, self._adr + self.model.n_states
+        derivative = self.model.derivative
+
+        def act_dyn(m_, d_, i):
+            if d_ is d_own and i == sid:
+                act_dot[lo:hi] = derivative(act[lo:hi].tolist(), ctrl[sid], ten_len[ten], ten_vel[ten])
+            return 0.0
+
+        previous = mujoco.get_mjcb_act_dyn()
+        mujoco.set_mjcb_act_dyn(act_dyn)
+        return lambda: mujoco.set_mjcb_act_dyn(previous)
+
+    def step_hooks(self, physics):
+        self._bind(physics)
+        act = physics.data.ptr.act
+        box = [(self._adr + j, lo, hi) for j, (lo, hi) in enumerate(self.model.state_bounds)
+               if math.isfinite(lo) or math.isfinite(hi)]
+
+        def project():
+            for j, lo, hi in box:
+                v = act[j]
+                if v < lo:
+                    act[j] = lo
+                elif v > hi:
+                    act[j] = hi
+
+        return (project,) if box else ()
+
+
+ADAPTERS = {"none": NoActuator, "ideal": IdealActuator, "hydraulic": ModelActuator,
+            "pneumatic": ModelActuator}
 
 
 def make_adapter(kind: str, **params):
-    """Build the adapter of an actuator kind with its parameters."""
+    """Build the adapter of an actuator kind with its parameters.
+
+    ``hydraulic`` / ``pneumatic`` take ``param_set`` (a file of
+    ``actuators/params/``) and ``params`` (overrides by name).
+    """
+    if kind in ("hydraulic", "pneumatic"):
+        import actuators
+        return ModelActuator(actuators.load(kind, params.get("param_set"), **params.get("params", {})))
     try:
         cls = ADAPTERS[kind]
     except KeyError:

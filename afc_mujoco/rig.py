@@ -242,16 +242,17 @@ class RigPhysics(Physics):
         self._tyre = m.tendon(TYRE).id
         self.rig = RigParams.from_model(m)
 
-    #: Called between the last ``mj_step`` and the ``mj_forward`` of
-    #: :meth:`step` (the task uses it to re-anchor the road piston on the exact
-    #: profile each control step).
-    before_forward = None
+    #: Callables run between the last ``mj_step`` and the ``mj_forward`` of
+    #: :meth:`step`: the task re-anchors the road piston on the exact profile
+    #: and projects actuator states onto their admissible box, once per
+    #: control step.
+    before_forward: tuple = ()
 
     def step(self, nstep: int = 1) -> None:
         with self.check_invalid_state():
             mujoco.mj_step(self.model.ptr, self.data.ptr, nstep)
-            if self.before_forward is not None:
-                self.before_forward()
+            for hook in self.before_forward:
+                hook()
             mujoco.mj_forward(self.model.ptr, self.data.ptr)
 
     # --- ground-truth read-outs (for the trace and metrics, not for controllers)

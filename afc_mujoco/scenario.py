@@ -24,6 +24,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, 
 
 from . import assets, roads
 from .controllers import CONTROLLERS
+from .controllers.force_loop import ForceLoopParams
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_overrides",
            "scenario_schema", "scenario_hash"]
@@ -86,10 +87,30 @@ class RigConfig(_Strict):
 
 
 class ActuatorConfig(_Strict):
-    """The strut.  ``ideal``: force = command (optionally lagged by tau)."""
+    """The strut of every non-passive run.
 
-    kind: Literal["ideal"] = "ideal"
+    ``ideal``: force = command (optionally lagged by tau).  ``hydraulic`` /
+    ``pneumatic``: the models of the ``actuators`` package, a parameter file
+    (``param_set``) and overrides by name (``params``), driven through the
+    force loop of ``[force_loop]``."""
+
+    kind: Literal["ideal", "hydraulic", "pneumatic"] = "ideal"
     tau: float = Field(0.0, ge=0, description="ideal: first-order lag time constant [s] (0 = none)")
+    param_set: Optional[str] = Field(None, description="hydraulic/pneumatic: file actuators/params/<kind>_<set>.toml (default: default)")
+    params: dict[str, float] = Field(default_factory=dict, description="hydraulic/pneumatic: parameter overrides by name (SI)")
+
+    @model_validator(mode="after")
+    def _by_kind(self):
+        if self.kind == "ideal" and (self.param_set is not None or self.params):
+            raise ValueError("param_set/params apply to hydraulic and pneumatic actuators only")
+        if self.kind != "ideal" and self.tau != 0.0:
+            raise ValueError("tau applies to the ideal actuator only")
+        return self
+
+    def adapter_args(self) -> dict:
+        if self.kind == "ideal":
+            return {"tau": self.tau}
+        return {"param_set": self.param_set, "params": dict(self.params)}
 
 
 class OutputConfig(_Strict):
@@ -139,6 +160,7 @@ class Scenario(_Strict):
     rig: RigConfig = RigConfig()
     road: RoadConfig
     actuator: ActuatorConfig = ActuatorConfig()
+    force_loop: ForceLoopParams = Field(ForceLoopParams(), description="desired force -> valve command (hydraulic/pneumatic)")
     controllers: list[ControllerConfig] = Field(..., min_length=1)
     output: OutputConfig = OutputConfig()
 
@@ -308,6 +330,19 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
     except (ValueError, OSError) as exc:
         errors.append(f"{source}: road: {exc}")
+    if sc.actuator.kind != "ideal":
+        import actuators
+        try:
+            model = actuators.load(sc.actuator.kind, sc.actuator.param_set, **sc.actuator.params)
+        except (ValueError, TypeError) as exc:
+            errors.append(f"{source}: actuator: {exc}")
+        else:
+            if sc.sim.timestep > model.recommended_timestep:
+                errors.append(
+                    f"{source}: sim.timestep: the {model.name} actuator needs a physics timestep <= "
+                    f"{model.recommended_timestep:.3g} s for RK4 to stay stable (got {sc.sim.timestep:g} s)")
+            if sc.force_loop.compensation == "flow" and model.name != "hydraulic":
+                errors.append(f"{source}: force_loop.compensation: \"flow\" applies to the hydraulic strut only")
     if errors:
         raise ScenarioError(errors)
     sc._base_dir = base_dir

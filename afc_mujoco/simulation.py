@@ -27,6 +27,7 @@ from dm_control.rl import control
 
 from . import actuation, metrics as _metrics
 from .controllers import CONTROLLERS, ControlContext, make_controller
+from .controllers.force_loop import ForceLoop
 from .rig import RigParams, RigPhysics, compile_rig
 from .scenario import Scenario, make_scenario_road
 from .task import RigTask, TRACE_COLUMNS
@@ -61,10 +62,10 @@ class Result:
     reductions: dict = field(default_factory=dict)
 
 
-def _build(sc: Scenario, ctrl_cfg):
+def _build(sc: Scenario, ctrl_cfg, force_loop=None):
     cls = CONTROLLERS[ctrl_cfg.kind]
     if cls.needs_actuator:
-        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.model_dump(exclude={"kind"}))
+        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
     else:
         adapter = actuation.NoActuator()
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
@@ -74,15 +75,23 @@ def _build(sc: Scenario, ctrl_cfg):
     ctx = ControlContext(dt=sc.sim.control_timestep, nominal_sprung_mass=nominal.sprung_mass)
     params = ctrl_cfg.model_dump(exclude={"kind", "name"})
     controller = make_controller(ctrl_cfg.kind, params, ctx)
-    return model, adapter, controller
+    loop = None
+    if isinstance(adapter, actuation.ModelActuator):
+        loop = force_loop(adapter.model) if force_loop is not None else \
+            ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep)
+    return model, adapter, controller, loop
 
 
-def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
-    """Run the scenario's controller number ``index``."""
+def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
+    """Run the scenario's controller number ``index``.
+
+    force_loop: optional factory ``model -> loop`` replacing the scenario's
+    force loop (``loop(f_cmd, obs) -> valve command``; used by the relay
+    auto-tuner and by tests)."""
     ctrl_cfg = sc.controllers[index]
     name = ctrl_cfg.name or ctrl_cfg.kind
     t0 = time.perf_counter()
-    model, adapter, controller = _build(sc, ctrl_cfg)
+    model, adapter, controller, loop = _build(sc, ctrl_cfg, force_loop)
     physics = RigPhysics.from_mj_model(model)
     n = sc.n_control_steps
     n_sub = sc.sim.n_sub_steps
@@ -90,6 +99,9 @@ def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
     env = control.Environment(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
     f_cmd = np.zeros(n + 1)
     sig_names = tuple(controller.signal_names)
+    if loop is not None:
+        sig_names += ("valve_cmd",)
+        loop.reset()
     sig = np.zeros((n + 1, len(sig_names)))
     controller.reset()
     step = env.step
@@ -98,12 +110,20 @@ def simulate_run(sc: Scenario, index: int = 0) -> RunResult:
         task.start_trace(physics)
         k = 0
         try:
-            for k in range(n):
-                f = controller(obs)
-                f_cmd[k] = f
-                if sig_names:
-                    sig[k] = controller.signals()
-                obs = step(f).observation
+            if loop is None:
+                for k in range(n):
+                    f = controller(obs)
+                    f_cmd[k] = f
+                    if sig_names:
+                        sig[k] = controller.signals()
+                    obs = step(f).observation
+            else:
+                for k in range(n):
+                    f = controller(obs)
+                    f_cmd[k] = f
+                    u = loop(f, obs)
+                    sig[k] = controller.signals() + (u,)
+                    obs = step(u).observation
         except control.PhysicsError as exc:
             raise SimulationError(
                 f"scenario {sc.name!r}, run {name!r}: the simulation diverged at t = "

@@ -198,13 +198,13 @@ class RigTask(control.Task):
             qvel[dof] = zdq[k]
 
         previous = mujoco.get_mjcb_control()
-        physics.before_forward = anchor
+        physics.before_forward = (anchor,) + tuple(self._adapter.step_hooks(physics))
         mujoco.set_mjcb_control(stage)
         extra = self._adapter.install_callbacks(physics)
         try:
             yield
         finally:
             mujoco.set_mjcb_control(previous)
-            physics.before_forward = None
+            physics.before_forward = ()
             if extra is not None:
                 extra()

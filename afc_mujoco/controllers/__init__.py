@@ -5,7 +5,7 @@ Registered kinds: ``passive``, ``pid``, ``skyhook``, ``afc``, ``pid_afc``,
 """
 
 from .base import CONTROLLERS, ControlContext, Controller, ParamsBase, register
-from . import passive, pid, skyhook, afc, schedule  # noqa: F401  (register)
+from . import passive, pid, skyhook, afc, schedule, force_reference  # noqa: F401  (register)
 
 __all__ = ["CONTROLLERS", "ControlContext", "Controller", "ParamsBase", "register", "make_controller"]
 

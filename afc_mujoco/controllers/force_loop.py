@@ -1,0 +1,115 @@
+"""The force-tracking loop: desired strut force -> valve command (control rate).
+
+Every AFC scheme of the seed sits on an inner loop that makes a real actuator
+produce the force the controller asks for (seed ch. 5 "force tracking", ch. 7
+Fig. 3, after Chantranuwathana & Peng 1999).  This is control, not physics: it
+sees the strut's load cell ``f_act`` and the suspension LVDT ``susp_defl`` and
+writes the valve command, once per control period.
+
+PI in normalised units (the seed's K_p = 1, K_i = 0.5 for the strut)::
+
+    e_n = (f_cmd - f_act) / F_ref                 F_ref = the model's force scale [N]
+    u_n = Kp e_n + Ki ∫ e_n dt + u_ff,n           u = u_max · sat(u_n, ±1)
+
+with F_ref = A P_s for the hydraulic strut (3465 N) and A (P_s - P_atm) for the
+pneumatic cylinder (754 N), u_max the command range (hydraulic: the current
+that fully opens the spool, 63.7 mA; pneumatic: 5 V).  In SI the seed's gains
+are therefore Kp = u_max/F_ref = 1.84e-5 A/N and Ki = 0.5·u_max/F_ref
+= 9.2e-6 A/(N s) on the strut.  Anti-windup: the integral is frozen while
+the output saturates in the direction of the error (conditional integration).
+
+Compensation (``compensation = "flow"``, hydraulic only; the practice of
+Alleyne & Hedrick 1995 / Chantranuwathana & Peng 1999): the strut's own motion
+draws the flow A(z_s' - z_u') that otherwise turns into a pressure error; the
+feed-forward opens the spool by exactly that flow,
+
+    x_ff = α A v / (γ sqrt(P_s - sgn(v) P_L')),   u_ff = x_ff / k_v,
+
+with v the suspension velocity from the LVDT (first-order filtered
+difference, ``tau_v``) and P_L' = f_act/A from the load cell.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import Field
+
+from .base import ParamsBase
+
+__all__ = ["ForceLoopParams", "ForceLoop", "force_scale"]
+
+
+class ForceLoopParams(ParamsBase):
+    kp: float = Field(1.0, ge=0, description="proportional gain, normalised (command fraction per force fraction)")
+    ki: float = Field(0.5, ge=0, description="integral gain, normalised [1/s]")
+    compensation: Literal["none", "flow"] = Field("none", description="hydraulic flow feed-forward")
+    tau_v: float = Field(0.003, gt=0, description="suspension-velocity filter time constant [s]")
+
+
+def force_scale(model) -> float:
+    """F_ref [N]: the force a fully open valve can hold (model-specific)."""
+    p = model.params
+    if model.name == "hydraulic":
+        return p.piston_area * p.supply_pressure
+    if model.name == "pneumatic":
+        area = math.pi * p.bore ** 2 / 4.0
+        return area * (p.supply_pressure - p.atmospheric_pressure)
+    return max(abs(model.command_range[0]), abs(model.command_range[1]))
+
+
+class ForceLoop:
+    """``__call__(f_cmd, obs) -> valve command`` for one actuator model."""
+
+    def __init__(self, params: ForceLoopParams, model, dt: float):
+        self.p = params
+        self.model = model
+        self.dt = dt
+        self.f_ref = force_scale(model)
+        self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
+        if params.compensation == "flow" and model.name != "hydraulic":
+            raise ValueError("force_loop.compensation = \"flow\" applies to the hydraulic strut only")
+        self.alpha_v = math.exp(-dt / params.tau_v)
+        self.reset()
+
+    @property
+    def kp_si(self) -> float:
+        """Kp in command units per N (e.g. A/N)."""
+        return self.p.kp * self.u_max / self.f_ref
+
+    @property
+    def ki_si(self) -> float:
+        return self.p.ki * self.u_max / self.f_ref
+
+    def reset(self):
+        self.integral = 0.0
+        self.x_prev = None
+        self.v = 0.0
+        self.u = 0.0
+
+    def _feedforward(self, obs) -> float:
+        x = obs["susp_defl"]
+        if self.x_prev is not None:
+            self.v = self.alpha_v * self.v + (1.0 - self.alpha_v) * (x - self.x_prev) / self.dt
+        self.x_prev = x
+        if self.p.compensation != "flow":
+            return 0.0
+        q = self.model.params
+        p_l = obs["f_act"] / q.piston_area
+        head = q.supply_pressure - math.copysign(p_l, self.v) if self.v != 0.0 else q.supply_pressure
+        x_ff = q.alpha * q.piston_area * self.v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
+        return x_ff / q.valve_gain / self.u_max
+
+    def __call__(self, f_cmd: float, obs) -> float:
+        e = (f_cmd - obs["f_act"]) / self.f_ref
+        ff = self._feedforward(obs)
+        un = self.p.kp * e + self.p.ki * self.integral + ff
+        if (un >= 1.0 and e > 0) or (un <= -1.0 and e < 0):
+            pass  # saturated in the error's direction: hold the integral
+        else:
+            self.integral += e * self.dt
+        un = self.p.kp * e + self.p.ki * self.integral + ff
+        un = 1.0 if un > 1.0 else (-1.0 if un < -1.0 else un)
+        self.u = un * self.u_max
+        return self.u
