@@ -1,0 +1,59 @@
+"""Actuator physics of the active suspension: ideal, hydraulic and pneumatic struts.
+
+Numpy/math only -- no MuJoCo, no control.  Every model follows the
+:class:`~actuators.base.ActuatorModel` protocol (states, pure ``derivative``
+and ``force``) and is built from a parameter file beside the code
+(``actuators/params/<model>_<set>.toml``, SI, each value with unit and source)::
+
+    import actuators
+    strut = actuators.load("hydraulic")                        # default set
+    strut = actuators.load("hydraulic", "seed_printed")        # alpha as printed
+    strut = actuators.load("pneumatic", supply_pressure=8e5)   # an override
+
+Modules: ``base`` (protocol), ``parameters`` (files in params/ -> validated dataclasses),
+``ideal``, ``hydraulic``, ``pneumatic``, ``orifice`` (compressible mass flow),
+``stability`` (stiffness, largest stable RK4 step).
+"""
+
+from __future__ import annotations
+
+from .base import ActuatorModel
+from .hydraulic import HydraulicActuator, HydraulicParams
+from .ideal import IdealActuator, IdealParams
+from .orifice import mass_flow
+from .parameters import param_sets
+from .pneumatic import PneumaticActuator, PneumaticParams
+from .stability import max_stable_timestep
+
+__all__ = ["ActuatorModel", "MODELS", "DEFAULT_PARAM_SET", "available", "load", "param_sets",
+           "IdealActuator", "HydraulicActuator", "PneumaticActuator",
+           "IdealParams", "HydraulicParams", "PneumaticParams", "mass_flow",
+           "max_stable_timestep"]
+
+#: Registry: model name -> class (each has ``from_params(param_set, **overrides)``).
+MODELS = {
+    "ideal": IdealActuator,
+    "hydraulic": HydraulicActuator,
+    "pneumatic": PneumaticActuator,
+}
+
+#: Parameter set used when ``load`` is given none.
+DEFAULT_PARAM_SET = "default"
+
+
+def available() -> tuple[str, ...]:
+    """Names of the registered actuator models."""
+    return tuple(MODELS)
+
+
+def load(name: str, param_set: str | None = None, **overrides) -> ActuatorModel:
+    """Build actuator ``name`` from its parameter set (default "default") and overrides.
+
+    Raises ValueError for an unknown model or parameter set, an unknown override
+    key or a nonphysical value (the message names the key).
+    """
+    try:
+        cls = MODELS[name]
+    except KeyError:
+        raise ValueError(f"unknown actuator model {name!r}; known: {', '.join(MODELS)}") from None
+    return cls.from_params(DEFAULT_PARAM_SET if param_set is None else param_set, **overrides)
