@@ -9,7 +9,7 @@ rig:
   first-order filter (``dyntype="filterexact"``, time constant tau [s]), so the
   lag state is integrated by MuJoCo with the mechanics;
 * ``hydraulic``, ``pneumatic`` (any model of the ``actuators`` package) --
-  :class:`ModelActuator`: the model's states are MuJoCo activations, so the
+  :class:`ModelStrut`: the model's states are MuJoCo activations, so the
   scenario's integrator advances them together with the mechanics.
 
 How a dynamic model is wired (measured on mujoco 4.0.1): the spec gets a second
@@ -45,13 +45,13 @@ import mujoco
 
 from . import rig as _rig
 
-__all__ = ["NoActuator", "IdealActuator", "ModelActuator", "make_adapter", "ADAPTERS", "STATES_ACTUATOR"]
+__all__ = ["NoStrut", "IdealForce", "ModelStrut", "make_adapter", "ADAPTERS", "STATES_ACTUATOR"]
 
 #: Name of the zero-gain actuator that carries a dynamic model's states.
 STATES_ACTUATOR = "strut_states"
 
 
-class NoActuator:
+class NoStrut:
     """The passive suspension: the strut is absent (zero force whatever the command)."""
 
     kind = "none"
@@ -76,7 +76,7 @@ class NoActuator:
         return ()
 
 
-class IdealActuator:
+class IdealForce:
     """Force = command [N], optionally through a first-order lag tau [s]."""
 
     kind = "ideal"
@@ -113,7 +113,7 @@ class IdealActuator:
         return ()
 
 
-class ModelActuator:
+class ModelStrut:
     """A dynamic actuator model (``actuators`` package) integrated by MuJoCo."""
 
     def __init__(self, model):
@@ -199,8 +199,8 @@ class ModelActuator:
         return (project,) if box else ()
 
 
-ADAPTERS = {"none": NoActuator, "ideal": IdealActuator, "hydraulic": ModelActuator,
-            "pneumatic": ModelActuator}
+ADAPTERS = {"none": NoStrut, "ideal": IdealForce, "hydraulic": ModelStrut,
+            "pneumatic": ModelStrut}
 
 
 def make_adapter(kind: str, **params):
@@ -211,7 +211,7 @@ def make_adapter(kind: str, **params):
     """
     if kind in ("hydraulic", "pneumatic"):
         import actuators
-        return ModelActuator(actuators.load(kind, params.get("param_set"), **params.get("params", {})))
+        return ModelStrut(actuators.load(kind, params.get("param_set"), **params.get("params", {})))
     try:
         cls = ADAPTERS[kind]
     except KeyError:

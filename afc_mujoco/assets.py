@@ -49,7 +49,17 @@ def resolve_mjcf(name: str | Path, relative_to: Path | None = None) -> Path:
     return mjcf_dir() / p
 
 
+#: Folders of scenarios/ that hold study files (sweeps, identification,
+#: optimisation) rather than scenarios.
+STUDY_FOLDERS = ("sweeps", "studies")
+
+
 def shipped_scenarios() -> list[Path]:
-    """Every shipped scenario file, sorted."""
+    """Every shipped scenario file, sorted (not the study files)."""
     root = scenarios_dir()
-    return sorted(p for p in root.rglob("*.toml"))
+    return sorted(p for p in root.rglob("*.toml") if p.relative_to(root).parts[0] not in STUDY_FOLDERS)
+
+
+def shipped_studies(folder: str) -> list[Path]:
+    """Shipped study files of one kind ("sweeps" or "studies"), sorted."""
+    return sorted((scenarios_dir() / folder).rglob("*.toml"))

@@ -67,7 +67,7 @@ def _build(sc: Scenario, ctrl_cfg, force_loop=None):
     if cls.needs_actuator:
         adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
     else:
-        adapter = actuation.NoActuator()
+        adapter = actuation.NoStrut()
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
     model = compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides(), sc.sim.timestep,
                         sc.sim.integrator, spec_hook=adapter.spec_hook)
@@ -76,7 +76,7 @@ def _build(sc: Scenario, ctrl_cfg, force_loop=None):
     params = ctrl_cfg.model_dump(exclude={"kind", "name"})
     controller = make_controller(ctrl_cfg.kind, params, ctx)
     loop = None
-    if isinstance(adapter, actuation.ModelActuator):
+    if isinstance(adapter, actuation.ModelStrut):
         loop = force_loop(adapter.model) if force_loop is not None else \
             ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep)
     return model, adapter, controller, loop

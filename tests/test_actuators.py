@@ -248,9 +248,14 @@ P_ATM = PNE.params.atmospheric_pressure
 
 @SETTINGS
 @given(levels=st.lists(st.floats(-5.0, 5.0), min_size=2, max_size=6),
-       stroke=st.floats(-0.05, 0.05))
+       stroke=st.floats(-0.03, 0.03))
 def test_pneumatic_pressures_between_exhaust_and_supply_at_rest(levels, stroke):
     """Piston at rest: chamber pressures stay in [P_atm, P_s] whatever the valve does.
+
+    Within +-30 mm of mid-stroke (of the +-58 mm), where RK4 at 1 ms is stable
+    in the worst case: closer to the end caps the small chamber volume makes
+    the pressure dynamics stiffer (test_pneumatic_end_caps_need_a_smaller_step);
+    the shipped pneumatic scenarios run at 0.5 ms with bump stops at +-50 mm.
 
     (A moving piston can compress a chamber above supply -- physically -- so the
     bound is a property of the resting cylinder only.)  Tolerance 1e-6 of P_s:
@@ -263,6 +268,31 @@ def test_pneumatic_pressures_between_exhaust_and_supply_at_rest(levels, stroke):
     p = xs[:, :2]
     tol = 1e-6 * P_SUP
     assert p.min() >= P_ATM - tol and p.max() <= P_SUP + tol
+
+
+def test_pneumatic_end_caps_need_a_smaller_step():
+    """Worst case (a chamber at 0.999 P_s or 1.001 P_atm, spool fully open): the
+    largest stable RK4 step is 2.2 ms at mid-stroke, > 1 ms within +-30 mm,
+    0.88 ms at 40 mm, 0.54 ms at 50 mm, 0.37 ms at 55 mm.  (Found by the
+    test above at stroke -46.9 mm, commands 2 V then 4 V: at 1 ms the
+    pressure overshot supply.)"""
+    from actuators.stability import max_stable_timestep
+    p = PNE.params
+
+    def worst(stroke):
+        hs = []
+        for pa in (0.999 * P_SUP, 1.001 * P_ATM):
+            for spool in (-1.0, 1.0):
+                for s in (stroke, -stroke):
+                    x = PNE.initial_state(s)
+                    x[0], x[2] = pa, spool
+                    hs.append(max_stable_timestep(PNE, x, command=spool * p.command_max, stroke=s))
+        return min(hs)
+
+    assert worst(0.0) > 2e-3
+    assert worst(0.03) > 1e-3
+    assert 5e-4 < worst(0.05) < 1e-3
+    assert worst(0.055) < 5e-4
 
 
 # --------------------------------------------------------------- mass flow ----

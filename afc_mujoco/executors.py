@@ -1,0 +1,176 @@
+"""Where the cases of a sweep run: one ``concurrent.futures.Executor`` shape, four back ends.
+
+``make_executor(spec)`` understands:
+
+=====================  ===========================================================
+``serial``             in this process, one case after the other (no pickling)
+``process[:N]``        a local process pool of N workers (default: every core this
+                       process may use), started with ``forkserver`` where the
+                       platform has it, else ``spawn`` -- never ``fork``: the
+                       parent may already hold MuJoCo state, rendering contexts
+                       or threads (tqdm, Dask) that a forked child would inherit
+                       half-copied
+``dask://host:port``   the workers of a running Dask scheduler
+                       (``dask scheduler`` + ``dask worker tcp://host:port
+                       --nthreads 1 --nworkers N`` on each machine, all with
+                       afc-mujoco installed and the scenario files at the same
+                       paths)
+``dask-local[:N]``     a Dask ``LocalCluster`` of N single-threaded worker
+                       processes on the loopback interface (no dashboard)
+=====================  ===========================================================
+
+MuJoCo callbacks are process-global, so a process runs one simulation at a
+time: parallelism is by processes only.  (A Dask worker started with several
+threads still runs one case at a time -- :func:`afc_mujoco.sweep.run_case`
+holds a per-process lock -- so extra threads only idle; a warning says so.)
+
+Every executor here has two extra attributes the sweep driver reads:
+``max_pending`` (how many cases to keep submitted at once: enough to keep the
+workers busy, few enough that Ctrl-C and the progress bar stay responsive) and
+``describe`` (a line for manifest.json).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import re
+import sys
+
+__all__ = ["make_executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "ExecutorError",
+           "default_workers", "worker_init", "EXECUTOR_HELP"]
+
+EXECUTOR_HELP = ("where the cases run: serial | process[:N] (default: all cores) | "
+                 "dask://host:port | dask-local[:N]")
+
+
+class ExecutorError(ValueError):
+    """A bad executor spec, a missing optional dependency or an unreachable scheduler."""
+
+
+def default_workers() -> int:
+    """The number of cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_init() -> None:
+    """Process initialiser: headless MuJoCo, then import the simulation once so the
+    first case does not pay for it."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    import afc_mujoco.simulation  # noqa: F401
+
+
+class SerialExecutor(cf.Executor):
+    """Runs each submitted call at once in this process; returns a finished future."""
+
+    max_pending = 1
+    describe = "serial"
+
+    def submit(self, fn, /, *args, **kwargs):
+        future: cf.Future = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # KeyboardInterrupt & co. propagate
+            future.set_exception(exc)
+        return future
+
+
+class ProcessExecutor(cf.ProcessPoolExecutor):
+    """A ``ProcessPoolExecutor`` with a non-fork start method and :func:`worker_init`."""
+
+    def __init__(self, workers: int | None = None, start_method: str | None = None):
+        workers = workers or default_workers()
+        if start_method is None:
+            start_method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        super().__init__(max_workers=workers, mp_context=multiprocessing.get_context(start_method),
+                         initializer=worker_init)
+        self.workers = workers
+        self.max_pending = 2 * workers
+        self.describe = f"process:{workers} ({start_method})"
+
+
+class DaskExecutor(cf.Executor):
+    """A thin adapter over ``dask.distributed.Client.get_executor()`` that also closes
+    the client (and the local cluster it owns) on shutdown."""
+
+    def __init__(self, client, cluster=None, label: str = "dask"):
+        self._client = client
+        self._cluster = cluster
+        # pure=False: two cases are never merged, even if their arguments were equal.
+        self._inner = client.get_executor(pure=False)
+        workers = client.scheduler_info(n_workers=-1)["workers"]
+        threads = [w.get("nthreads", 1) for w in workers.values()]
+        if any(t > 1 for t in threads):
+            print(f"warning: {label}: workers with more than one thread run one case at a time per "
+                  "process (MuJoCo callbacks are process-global); start them with --nthreads 1 "
+                  "--nworkers N", file=sys.stderr)
+        self.max_pending = max(8, 4 * len(threads))
+        self.describe = f"{label} ({len(threads)} workers, {sum(threads)} threads)"
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._inner.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False):
+        try:
+            self._inner.shutdown(wait=wait and not cancel_futures)
+        finally:
+            self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+
+
+def _dask():
+    try:
+        import distributed
+    except ImportError:
+        raise ExecutorError("the Dask executors need dask[distributed]: "
+                            "pip install 'afc-mujoco[dask]'") from None
+    return distributed
+
+
+def _dask_local(workers: int) -> DaskExecutor:
+    import logging
+    distributed = _dask()
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None,
+                                       worker_dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        client = distributed.Client(cluster)
+        return DaskExecutor(client, cluster, label=f"dask-local:{workers}")
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _dask_remote(address: str, spec: str) -> DaskExecutor:
+    distributed = _dask()
+    try:
+        client = distributed.Client(address, timeout="20s")
+    except (OSError, TimeoutError) as exc:
+        raise ExecutorError(f"--executor {spec}: cannot reach the Dask scheduler at {address}: {exc}") from None
+    return DaskExecutor(client, label=spec)
+
+
+def make_executor(spec: str | None = None) -> cf.Executor:
+    """An executor for ``spec`` (see the module docstring); None means ``process``.
+
+    Raises :class:`ExecutorError` for a malformed spec, a missing Dask or an
+    unreachable scheduler.  The caller shuts the executor down.
+    """
+    spec = (spec or "process").strip()
+    if spec == "serial":
+        return SerialExecutor()
+    m = re.fullmatch(r"(process|dask-local)(?::(\d+))?", spec)
+    if m:
+        n = int(m.group(2)) if m.group(2) else default_workers()
+        if n < 1:
+            raise ExecutorError(f"--executor {spec}: the number of workers must be >= 1")
+        return ProcessExecutor(n) if m.group(1) == "process" else _dask_local(n)
+    m = re.fullmatch(r"dask://([^/:\s]+|\[[0-9a-fA-F:]+\]):(\d+)", spec)
+    if m:
+        return _dask_remote(f"tcp://{m.group(1)}:{m.group(2)}", spec)
+    raise ExecutorError(f"--executor {spec!r}: unknown; expected {EXECUTOR_HELP.split(': ', 1)[1]}")
