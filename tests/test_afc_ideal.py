@@ -36,8 +36,8 @@ def test_pid_afc_cancels_the_road_and_is_robust_to_the_plant(make_scenario, para
 def test_sharp_edge_leaks_through_for_one_sample_and_falls_with_the_control_rate(make_scenario):
     """On the 4 cm bump (50 ms quintic edges) the sampled loop lets each edge
     through for one control period: pid_afc's RMS body acceleration, in % of
-    passive, is 74.7 / 33.6 / 15.5 / 6.4 % at 250 Hz / 500 Hz / 1 kHz / 2 kHz
-    (measured); it must fall at least 1.8x per doubling of the rate."""
+    passive, is 71.7 / 29.4 / 11.2 / 6.1 % at 250 Hz / 500 Hz / 1 kHz / 2 kHz
+    (measured; 3.4 % at 4 kHz); it must fall at least 1.8x per doubling."""
     road = {"kind": "bump", "height": 0.04, "start": 0.5, "plateau": 1.0}
     figures = []
     for dt in (0.004, 0.002, 0.001, 0.0005):
@@ -45,6 +45,6 @@ def test_sharp_edge_leaks_through_for_one_sample_and_falls_with_the_control_rate
                            controllers=[{"kind": "passive"}, {"kind": "pid_afc"}])
         r = simulate(sc)
         figures.append(r.runs["pid_afc"].metrics["body_acc_rms"] / r.runs["passive"].metrics["body_acc_rms"])
-    assert figures[2] == pytest.approx(0.155, abs=0.01)  # 1 kHz: the reported figure
+    assert figures[2] == pytest.approx(0.112, abs=0.01)  # 1 kHz: the reported figure
     for slow, fast in zip(figures, figures[1:]):
         assert fast < slow / 1.8

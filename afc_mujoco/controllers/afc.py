@@ -69,6 +69,7 @@ class MassParams(ParamsBase):
 class AFCParams(ParamsBase):
     estimator: MassParams = MassParams()
     h_gain: float = Field(1.0, description="H = 1/G_a for a static actuator gain [-]")
+    q_filter_tau: float = Field(0.0, ge=0, description="first-order low-pass on Q' [s] (0 = none)")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
 
 
@@ -122,6 +123,7 @@ class AFCElement:
 
     def __init__(self, p: AFCParams, nominal_mass: float, dt: float):
         self.h = p.h_gain
+        self.lp = math.exp(-dt / p.q_filter_tau) if p.q_filter_tau > 0 else 0.0
         self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
         self.mass = self.estimator.update(0.0, 0.0) if isinstance(self.estimator, ConstantMass) else \
             self.estimator.mass0
@@ -133,7 +135,8 @@ class AFCElement:
         self.q = 0.0
 
     def __call__(self, f_act: float, body_acc: float, error: float = 0.0, t: float = 0.0) -> float:
-        self.q = f_act - self.mass * body_acc        # Q' with the mass used so far
+        q = f_act - self.mass * body_acc             # Q' with the mass used so far
+        self.q = self.lp * self.q + (1.0 - self.lp) * q
         self.mass = self.estimator.update(t, error)  # then learn for the next sample
         return self.h * self.q
 

@@ -9,13 +9,17 @@ filter of time constant ``tau_d``; the integral is clamped so that |Ki ∫e| nev
 exceeds ``force_limit`` (anti-windup); the output is saturated at
 ±``force_limit`` when one is given.
 
-Units of the gains (SI): Kp [N/m], Ki [N/(m s)], Kd [N s/m].  The seed prints
-its gains without units (K_p 35, K_i 1.9, K_d 360 in chapter 7; P 7, I 13,
-D 48-55 in the appendix experiments).  Chapter 7's rig measures displacements
-in centimetres on its data-acquisition scale, so we read the printed gains as
-N/cm, N/(cm s), N s/cm: ``gain_unit = 0.01`` (metres per printed unit) maps them
-to SI by dividing by 0.01, i.e. Kp = 3 500 N/m, Ki = 190 N/(m s),
-Kd = 36 000 N s/m.  Scenarios may give SI gains directly (gain_unit = 1).
+Units of the gains: N per ``gain_unit`` metres of displacement.  The seed
+prints its gains without units (K_p 35, K_i 1.9, K_d 360 in chapter 7; P 7,
+I 13, D 48-55 in the appendix experiments).  Its simulation models are set up
+in SI (every parameter table is in kg, N/m, N s/m, Pa), so the default reads
+the printed gains as SI on the body displacement: ``gain_unit = 1`` gives
+Kp = 35 N/m, Ki = 1.9 N/(m s), Kd = 360 N s/m -- a light loop beside the
+suspension's own k_s and b_s, in line with B_sky = 3000 N s/m being the main
+damping term of the same chapter.  ``gain_unit = 0.01`` reads them per
+centimetre (x100: Kp = 3 500 N/m, Kd = 36 000 N s/m, a very stiff loop that
+beats passive by ~95 % with an ideal actuator but asks more force bandwidth
+than the hydraulic strut has); see the README's "Choices" section.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ class PIDParams(ParamsBase):
     kp: float = Field(35.0, description="proportional gain [N per gain_unit of displacement]")
     ki: float = Field(1.9, description="integral gain [N/(gain_unit s)]")
     kd: float = Field(360.0, description="derivative gain [N s/gain_unit]")
-    gain_unit: float = Field(0.01, gt=0, description="displacement unit of the gains [m] (0.01: the seed's per-cm gains)")
+    gain_unit: float = Field(1.0, gt=0, description="displacement unit of the gains [m] (1: SI; 0.01: per cm)")
     setpoint: float = Field(0.0, description="set value r of the body displacement [m]")
     tau_d: float = Field(0.005, gt=0, description="derivative filter time constant [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="output saturation [N] (none: unlimited)")
@@ -84,7 +88,7 @@ def pid_core(p: PIDParams, dt: float) -> PIDCore:
 
 @register
 class PID(Controller):
-    """PID on body displacement (seed chapter 7 gains, read as per-cm)."""
+    """PID on body displacement (seed chapter 7 gains K_p 35, K_i 1.9, K_d 360, SI)."""
 
     kind = "pid"
     Params = PIDParams
