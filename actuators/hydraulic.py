@@ -36,12 +36,16 @@ Bounds and choices where the seed is silent:
   change (at 0.2 m/s closed-valve stroke velocity alpha*A*v*h/2 ~ 0.14 P_s at
   h = 1 ms); ``state_bounds`` is the box an integrator should project onto after
   each step (MuJoCo ``actlimited``), which removes that overshoot.
-* Spool travel |x_v| <= x_v,max = 1 mm (``spool_travel_max``), typical of small
-  flow-control servovalves; with gamma it gives a no-load flow of
-  gamma/alpha * x_v,max * sqrt(P_s) = 6.6 l/min, i.e. 0.33 m/s of strut speed.
-  The current range is i_v,max = x_v,max / k_v = 63.7 mA (rated currents of
-  such valves are tens of mA), so full current reaches the spool stop;
-  commands outside are clipped.  The spool stop also holds initial states
+* Spool travel |x_v| <= x_v,max = 3 mm (``spool_travel_max``), sized for the
+  rig's duty; with gamma it gives a no-load flow of
+  gamma/alpha * x_v,max * sqrt(P_s) = 20 l/min, i.e. 1.0 m/s of strut speed.
+  (A 1 mm stop, 6.6 l/min, saturates on the seed's 1.5 Hz 3.5 cm sine, whose
+  stroke speed reaches 0.33 m/s at ~3 MPa load, and tracks 1 kN at 1.5 Hz on
+  the free rig with 51 % RMS error.)  The current range is
+  i_v,max = x_v,max / k_v = 191 mA, so full current reaches the spool stop;
+  commands outside are clipped.  The larger opening makes the valve flow
+  stiffer: RK4 needs a physics step <= 0.92 ms (``recommended_timestep``), so
+  hydraulic scenarios run the physics at 0.5 ms under 1 kHz control.  The spool stop also holds initial states
   outside the travel (derivative never outward beyond it).
 * Stiffness: the square root in (3) has an unbounded slope as
   P_s - sgn(x_v) P_L -> 0: with the spool fully open, fixed-step RK4 at 1 ms is

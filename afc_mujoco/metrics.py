@@ -39,6 +39,7 @@ __all__ = [
     "wk_weight",
     "wk_weighted_rms",
     "compute_metrics",
+    "force_tracking_metrics",
     "reductions",
     "undefined_reason",
     "comparison_table",
@@ -212,6 +213,34 @@ def compute_metrics(ts: Mapping[str, np.ndarray], *, static_tyre_load: float, dt
     out["lift_off_time"] = float(np.count_nonzero(x["tyre_force"] <= 0.0) * dt)
     out["body_acc_wk_rms"] = _rms(wk)
     return {k: out[k] for k in METRIC_KEYS}
+
+
+def force_tracking_metrics(ts: Mapping[str, np.ndarray], dt: float,
+                           frequencies: tuple[float, ...] = (1.0, 5.0)) -> dict[str, float | None]:
+    """How well the strut follows its command: ``force_track_rms_rel`` =
+    RMS(f_act − f_cmd) / RMS(f_cmd) [-], and ``force_phase_lag_<f>hz`` [deg], the
+    phase of f_act behind f_cmd at each frequency from Welch cross-spectra
+    (4 s segments): None where the command has no power there (coherence < 0.8),
+    e.g. a 1.5 Hz sine says nothing at 5 Hz — use the chirp scenario.
+    """
+    f_cmd = np.asarray(ts["f_cmd"], dtype=float)
+    f_act = np.asarray(ts["f_act"], dtype=float)
+    ref = _rms(f_cmd)
+    out: dict[str, float | None] = {"force_track_rms_rel": _rms(f_act - f_cmd) / ref if ref > 0 else None}
+    fs = 1.0 / dt
+    nper = min(len(f_cmd), int(round(4.0 * fs)))
+    for f0 in frequencies:
+        key = f"force_phase_lag_{f0:g}hz"
+        out[key] = None
+        if ref == 0 or nper < 16:
+            continue
+        f, pxy = signal.csd(f_cmd, f_act, fs=fs, nperseg=nper)
+        _, pxx = signal.welch(f_cmd, fs=fs, nperseg=nper)
+        _, coh = signal.coherence(f_cmd, f_act, fs=fs, nperseg=nper)
+        i = int(np.argmin(np.abs(f - f0)))
+        if abs(f[i] - f0) <= 0.5 * (f[1] - f[0]) and coh[i] >= 0.8 and pxx[i] > 0:
+            out[key] = float(-np.degrees(np.angle(pxy[i] / pxx[i])))
+    return out
 
 
 # --------------------------------------------------------------------------- comparisons

@@ -141,6 +141,8 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
         raise SimulationError(f"scenario {sc.name!r}, run {name!r}: non-finite {bad} from t = {t_bad:.4f} s")
     rigp = physics.rig
     m = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=sc.sim.control_timestep)
+    if CONTROLLERS[ctrl_cfg.kind].needs_actuator:
+        m.update(_metrics.force_tracking_metrics(ts, sc.sim.control_timestep))
     return RunResult(name=name, controller=ctrl_cfg.kind, timeseries=ts, metrics=m,
                      rig=rigp.as_dict(), wall_time=time.perf_counter() - t0, model=model)
 

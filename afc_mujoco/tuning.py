@@ -7,6 +7,7 @@ force error,
     u = +d  if e_n > +eps,   u = -d  if e_n < -eps,   (else hold)
     e_n = (f_ref - f_act) / F_ref
 
+(plus the force loop's feed-forward compensation, if the scenario has one),
 which drives the strut force into a limit cycle of amplitude a (normalised by
 F_ref) and period P_u.  The describing function of the relay gives the
 critical gain K_u = 4 d / (π a) (eq. 8), and Ziegler-Nichols' PI rule the
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers.force_loop import force_scale
+from .controllers.force_loop import ForceLoop, force_scale
 from .scenario import Scenario, apply_overrides, parse_scenario
 
 __all__ = ["RelayResult", "relay_experiment", "fragment"]
@@ -45,14 +46,19 @@ class RelayResult:
 
 
 class _Relay:
-    def __init__(self, model, d, eps):
+    """The relay, plus the force loop's feed-forward compensation when the
+    scenario uses one (so the experiment sees the loop the PI will close)."""
+
+    def __init__(self, model, d, eps, loop_params, dt):
         self.f_ref = force_scale(model)
         self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
         self.d, self.eps = d, eps
+        self.ff = ForceLoop(loop_params, model, dt)
         self.state = 1.0
 
     def reset(self):
         self.state = 1.0
+        self.ff.reset()
 
     def __call__(self, f_cmd, obs):
         e = (f_cmd - obs["f_act"]) / self.f_ref
@@ -60,7 +66,8 @@ class _Relay:
             self.state = 1.0
         elif e < -self.eps:
             self.state = -1.0
-        return self.state * self.d * self.u_max
+        u = (self.state * self.d + self.ff._feedforward(obs)) * self.u_max
+        return max(-self.u_max, min(self.u_max, u))
 
 
 def relay_experiment(sc: Scenario, d: float = 0.1, eps: float = 0.005, settle: float = 0.5,
@@ -79,7 +86,7 @@ def relay_experiment(sc: Scenario, d: float = 0.1, eps: float = 0.005, settle: f
     holder = {}
 
     def factory(model):
-        holder["relay"] = _Relay(model, d, eps)
+        holder["relay"] = _Relay(model, d, eps, exp.force_loop, exp.sim.control_timestep)
         return holder["relay"]
 
     run = simulate_run(exp, force_loop=factory)

@@ -16,7 +16,7 @@ SWITCH = 0.25  # [s]
 def _command(model, t):
     u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
     k = int(math.floor(t / SWITCH + 1e-9))
-    return (0.3 if k % 2 == 0 else -0.2) * u_max
+    return (0.1 if k % 2 == 0 else -0.07) * u_max
 
 
 def _reference(p, model, road, t_end, g):

@@ -391,7 +391,9 @@ def test_hydraulic_steady_pressure_against_valve_equation(side):
     Closed-form reference: the root of gamma x_v sqrt(P_s - sgn(x_v) P_L) = beta P_L + alpha A v.
     """
     p = HYD.params
-    x_v, vel = side * XV, side * 0.1
+    # 0.4 m/s keeps the root (0.84 P_s) where RK4 at 1 ms is stable with the
+    # 3 mm spool fully open (the valve-flow slope grows without bound at P_s).
+    x_v, vel = side * XV, side * 0.4
     root = brentq(lambda pl: p.gamma * x_v * math.sqrt(PS - side * pl) - p.beta * pl
                   - p.alpha * p.piston_area * vel, -PS, PS, xtol=1e-6)
     _, xs, _ = hold(HYD, side * IV, vel, 0.3)

@@ -45,7 +45,8 @@ class ForceLoopParams(ParamsBase):
     kp: float = Field(1.0, ge=0, description="proportional gain, normalised (command fraction per force fraction)")
     ki: float = Field(0.5, ge=0, description="integral gain, normalised [1/s]")
     compensation: Literal["none", "flow"] = Field("none", description="hydraulic flow feed-forward")
-    tau_v: float = Field(0.003, gt=0, description="suspension-velocity filter time constant [s]")
+    tau_v: float = Field(0.02, gt=0, description="crossover of the suspension-velocity complementary filter [s]")
+    flow_gain: float = Field(1.0, ge=0, description="fraction of the stroke flow the feed-forward supplies [-]")
 
 
 def force_scale(model) -> float:
@@ -89,17 +90,24 @@ class ForceLoop:
         self.u = 0.0
 
     def _feedforward(self, obs) -> float:
+        # Suspension velocity: complementary filter of the LVDT difference (low
+        # frequencies) and the integrated relative acceleration of the two
+        # accelerometers (high frequencies) -- no lag at the crossover 1/tau_v.
         x = obs["susp_defl"]
+        a_rel = obs["body_acc"] - obs["wheel_acc"]
         if self.x_prev is not None:
-            self.v = self.alpha_v * self.v + (1.0 - self.alpha_v) * (x - self.x_prev) / self.dt
+            self.v = self.alpha_v * (self.v + self.dt * a_rel) + (1.0 - self.alpha_v) * (x - self.x_prev) / self.dt
         self.x_prev = x
         if self.p.compensation != "flow":
             return 0.0
         q = self.model.params
+        # Lead by the valve time constant and the loop's sample of delay: the
+        # spool reaches the commanded opening ~tau later.
+        v = self.v + (q.valve_time_constant + self.dt) * a_rel
         p_l = obs["f_act"] / q.piston_area
-        head = q.supply_pressure - math.copysign(p_l, self.v) if self.v != 0.0 else q.supply_pressure
-        x_ff = q.alpha * q.piston_area * self.v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
-        return x_ff / q.valve_gain / self.u_max
+        head = q.supply_pressure - math.copysign(p_l, v) if v != 0.0 else q.supply_pressure
+        x_ff = q.alpha * q.piston_area * v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
+        return self.p.flow_gain * x_ff / q.valve_gain / self.u_max
 
     def __call__(self, f_cmd: float, obs) -> float:
         e = (f_cmd - obs["f_act"]) / self.f_ref
