@@ -34,6 +34,14 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("scenario")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
+    tune = sub.add_parser("tune-force", help="relay auto-tuning of the force loop (writes a [force_loop] fragment)")
+    tune.add_argument("scenario", help="scenario with a hydraulic or pneumatic [actuator]")
+    tune.add_argument("--out", type=Path, help="fragment file [runs/<scenario name>/force_loop.toml]")
+    tune.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    tune.add_argument("--relay", type=float, default=0.1, help="relay amplitude d, fraction of the command range [0.1]")
+    tune.add_argument("--hysteresis", type=float, default=0.005, help="relay hysteresis, fraction of F_ref [0.005]")
+    tune.add_argument("--duration", type=float, default=2.0, help="experiment length [s] [2]")
+
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
     sub.add_parser("schema", help="print the scenario JSON schema")
     return p
@@ -87,6 +95,27 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_tune_force(args) -> int:
+    from .scenario import ScenarioError, load_scenario
+    from .tuning import fragment, relay_experiment
+    from .outputs import atomic_write
+    path = _resolve_scenario(args.scenario)
+    sc = load_scenario(path, args.overrides)
+    if not (0 < args.relay <= 1) or not (0 <= args.hysteresis < 1) or not args.duration > 0:
+        raise ScenarioError([f"{path}: --relay must be in (0, 1], --hysteresis in [0, 1), --duration > 0"])
+    try:
+        res = relay_experiment(sc, d=args.relay, eps=args.hysteresis, duration=args.duration)
+    except ValueError as exc:
+        raise ScenarioError([f"{path}: actuator: {exc}"]) from None
+    text = fragment(res, sc.name)
+    out = args.out if args.out is not None else Path("runs") / sc.name / "force_loop.toml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(out, text)
+    print(text)
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_list(args) -> int:
     from . import assets, roads, rig, actuation
     from .controllers import CONTROLLERS
@@ -127,8 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     from .scenario import ScenarioError
     from .rig import RigError
     try:
-        return {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list,
-                "schema": _cmd_schema}[args.command](args)
+        return {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list, "schema": _cmd_schema,
+                "tune-force": _cmd_tune_force}[args.command](args)
     except ScenarioError as exc:
         for line in exc.messages:
             print(f"error: {line}", file=sys.stderr)

@@ -33,6 +33,7 @@ workers busy, few enough that Ctrl-C and the progress bar stay responsive) and
 from __future__ import annotations
 
 import concurrent.futures as cf
+import logging
 import multiprocessing
 import os
 import re
@@ -97,9 +98,10 @@ class DaskExecutor(cf.Executor):
     """A thin adapter over ``dask.distributed.Client.get_executor()`` that also closes
     the client (and the local cluster it owns) on shutdown."""
 
-    def __init__(self, client, cluster=None, label: str = "dask"):
+    def __init__(self, client, cluster=None, label: str = "dask", restore_log_level: int | None = None):
         self._client = client
         self._cluster = cluster
+        self._log_level = restore_log_level
         # pure=False: two cases are never merged, even if their arguments were equal.
         self._inner = client.get_executor(pure=False)
         workers = client.scheduler_info(n_workers=-1)["workers"]
@@ -121,6 +123,9 @@ class DaskExecutor(cf.Executor):
             self._client.close()
             if self._cluster is not None:
                 self._cluster.close()
+            if self._log_level is not None:
+                logging.getLogger("distributed").setLevel(self._log_level)
+                self._log_level = None
 
 
 def _dask():
@@ -133,16 +138,28 @@ def _dask():
 
 
 def _dask_local(workers: int) -> DaskExecutor:
-    import logging
     distributed = _dask()
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=None,
-                                       worker_dashboard_address=None, silence_logs=logging.ERROR)
+    # The cluster's scheduler and nannies live in this process: keep their INFO
+    # lines off stderr (a root handler, e.g. absl's, would print them) while it runs.
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.WARNING)
+    try:
+        # Loopback only, no dashboard, and no fixed port (its health server
+        # would default to 8787): two sweeps or test runs never collide.
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None,
+                                           scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                                           worker_dashboard_address=None, silence_logs=logging.ERROR)
+    except BaseException:
+        log.setLevel(level)
+        raise
     try:
         client = distributed.Client(cluster)
-        return DaskExecutor(client, cluster, label=f"dask-local:{workers}")
+        return DaskExecutor(client, cluster, label=f"dask-local:{workers}", restore_log_level=level)
     except BaseException:
         cluster.close()
+        log.setLevel(level)
         raise
 
 

@@ -11,6 +11,7 @@ Files in the output folder (default ``runs/<scenario name>/``):
                       and any controller signals (``.parquet`` as an option)
 ``comparison.md/.csv`` the comparison table (scenarios with several runs)
 ``responses.png``     the seed's four responses, one line per run
+``force_tracking.png`` desired vs actual strut force of every active run
 ``recording.rrd``     the rerun recording with its default blueprint
 ``manifest.json``     versions, scenario hash, seed, wall time
 """
@@ -145,8 +146,11 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
         put("comparison.md", md)
         put("comparison.csv", csv)
     if sc.output.figures:
-        from .report import responses_figure
+        from .report import force_tracking_figure, responses_figure
         put("responses.png", responses_figure(result))
+        png = force_tracking_figure(result)
+        if png is not None:
+            put("force_tracking.png", png)
     if record and sc.output.record:
         from .recording import write_recording
         models = models or {k: r.model for k, r in result.runs.items()}

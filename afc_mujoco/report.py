@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-__all__ = ["responses_figure", "PANELS"]
+__all__ = ["responses_figure", "force_tracking_figure", "PANELS"]
 
 #: (timeseries column, axis label) of the seed's four panels (Figs. 7, 11, 12...).
 PANELS = (
@@ -33,6 +33,35 @@ def responses_figure(result, dpi: int = 110) -> bytes:
         ax.set_xlabel("Time [s]")
     axes[0, 0].legend(loc="best", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: {result.scenario.description}"[:110], fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
+    """PNG bytes: desired vs actual strut force, one panel per run that drives
+    the strut (like the seed's ch. 5 Fig. 9 / ch. 7 Fig. 10); None if none does."""
+    runs = [(n, r) for n, r in result.runs.items() if r.controller != "passive"]
+    if not runs:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(runs), 1, figsize=(11, 2.4 * len(runs) + 0.6), sharex=True, squeeze=False)
+    for ax, (name, run) in zip(axes[:, 0], runs):
+        ts = run.timeseries
+        ax.plot(ts["t"], ts["f_cmd"], "-", linewidth=1.2, label="desired f_cmd")
+        ax.plot(ts["t"], ts["f_act"], ":", linewidth=1.4, label="actual f_act")
+        rel = run.metrics.get("force_track_rms_rel")
+        title = name + (f"  (RMS error {100 * rel:.1f} % of RMS command)" if rel is not None else "")
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("Force [N]")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("Time [s]")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})

@@ -479,7 +479,7 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None) -> Sweep:
 
 def shipped_sweeps() -> list[Path]:
     """The sweep files shipped in scenarios/sweeps/."""
-    return sorted((assets.scenarios_dir() / "sweeps").glob("*.toml"))
+    return assets.shipped_studies("sweeps")
 
 
 # ---- running -----------------------------------------------------------------

@@ -1,11 +1,18 @@
 """Controllers by name (see :mod:`afc_mujoco.controllers.base` for the protocol).
 
-Registered kinds: ``passive``, ``pid``, ``skyhook``, ``afc``, ``pid_afc``,
-``skyhook_afc`` and ``schedule`` (controllers switched by time within a run).
+Every module of this package is imported here, and each registers its
+controllers with ``@register``: adding a controller is adding a module.
+``afc-mujoco list`` shows the registered kinds.
 """
 
+import importlib
+import pkgutil
+
 from .base import CONTROLLERS, ControlContext, Controller, ParamsBase, register
-from . import passive, pid, skyhook, afc, schedule, force_reference  # noqa: F401  (register)
+
+for _m in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+    if _m != "base":
+        importlib.import_module(f"{__name__}.{_m}")
 
 __all__ = ["CONTROLLERS", "ControlContext", "Controller", "ParamsBase", "register", "make_controller"]
 
