@@ -75,6 +75,18 @@ class NoStrut:
     def step_hooks(self, physics):
         return ()
 
+    # faults and pressure sensing (nothing to do without a strut)
+    def set_lost(self, lost: bool):
+        pass
+
+    def set_supply_factor(self, factor: float):
+        pass
+
+    def pressure_force(self, physics):
+        return None
+
+    command_range = 0.0
+
 
 class IdealForce:
     """Force = command [N], optionally through a first-order lag tau [s]."""
@@ -86,6 +98,8 @@ class IdealForce:
         if not tau >= 0.0:
             raise ValueError(f"actuator.tau must be >= 0 [s], got {tau!r}")
         self.tau = float(tau)
+        self.lost = False
+        self.command_range = 0.0  # no natural D/A range: give [daq] dac_range
 
     def spec_hook(self, spec):
         a = spec.actuator(_rig.STRUT)
@@ -101,7 +115,7 @@ class IdealForce:
         self._i = physics.model.ptr.actuator(_rig.STRUT).id
 
     def apply(self, action, physics):
-        physics.data.ptr.ctrl[self._i] = action
+        physics.data.ptr.ctrl[self._i] = 0.0 if self.lost else action
 
     def stage_callback(self, physics):
         return None
@@ -112,14 +126,30 @@ class IdealForce:
     def step_hooks(self, physics):
         return ()
 
+    def set_lost(self, lost: bool):
+        self.lost = lost
+
+    def set_supply_factor(self, factor: float):
+        pass
+
+    def pressure_force(self, physics):
+        return None
+
 
 class ModelStrut:
     """A dynamic actuator model (``actuators`` package) integrated by MuJoCo."""
 
-    def __init__(self, model):
+    def __init__(self, model, param_set=None, params=None):
         self.model = model
+        self.nominal = model
         self.kind = model.name
         self.command_name = model.command_name
+        self.command_range = max(abs(model.command_range[0]), abs(model.command_range[1]))
+        self._param_set, self._params = param_set, dict(params or {})
+        self.lost = False
+        # The callbacks look the model's functions up here, so a fault can swap
+        # the model (a supply-pressure drop) without reinstalling them.
+        self._fns = [model.derivative, model.force]
 
     def spec_hook(self, spec):
         a = spec.add_actuator()
@@ -157,10 +187,10 @@ class ModelStrut:
         act, ctrl = d.act, d.ctrl
         lo, hi = self._adr, self._adr + self.model.n_states
         strut = self._strut
-        force = self.model.force
+        fns = self._fns
 
         def write_force():
-            ctrl[strut] = force(act[lo:hi].tolist())
+            ctrl[strut] = fns[1](act[lo:hi].tolist())
 
         return write_force
 
@@ -171,11 +201,11 @@ class ModelStrut:
         ten_len, ten_vel = d_own.ten_length, d_own.ten_velocity
         sid, ten = self._sid, self._ten
         lo, hi = self._adr, self._adr + self.model.n_states
-        derivative = self.model.derivative
+        fns = self._fns
 
         def act_dyn(m_, d_, i):
             if d_ is d_own and i == sid:
-                act_dot[lo:hi] = derivative(act[lo:hi].tolist(), ctrl[sid], ten_len[ten], ten_vel[ten])
+                act_dot[lo:hi] = fns[0](act[lo:hi].tolist(), ctrl[sid], ten_len[ten], ten_vel[ten])
             return 0.0
 
         previous = mujoco.get_mjcb_act_dyn()
@@ -198,6 +228,34 @@ class ModelStrut:
 
         return (project,) if box else ()
 
+    # ---- faults and pressure sensing ---------------------------------------
+    def set_lost(self, lost: bool):
+        """Actuator loss: the strut force is zero (the states go on)."""
+        self.lost = lost
+        self._fns[1] = (lambda x: 0.0) if lost else self.model.force
+
+    def set_supply_factor(self, factor: float):
+        """Supply pressure at ``factor`` x nominal (1 restores it)."""
+        import actuators
+        p = dict(self._params)
+        p["supply_pressure"] = self.nominal.params.supply_pressure * factor
+        self.model = self.nominal if factor == 1.0 else actuators.load(self.kind, self._param_set, **p)
+        self._fns[0] = self.model.derivative
+        if not self.lost:
+            self._fns[1] = self.model.force
+
+    def pressure_force(self, physics):
+        """(A_a P_a - A_b P_b [N], A_a, A_b [m^2]) from the pressure states:
+        what pressure transducers give (no seal friction)."""
+        x = physics.data.ptr.act[self._adr:self._adr + self.model.n_states]
+        p = self.model.params
+        if self.kind == "hydraulic":
+            return (0.0 if self.lost else p.piston_area * x[0]), p.piston_area, p.piston_area
+        if self.kind == "pneumatic":
+            a, b = self.model.area_a, self.model.area_b
+            return (0.0 if self.lost else a * x[0] - b * x[1]), a, b
+        return None
+
 
 ADAPTERS = {"none": NoStrut, "ideal": IdealForce, "hydraulic": ModelStrut,
             "pneumatic": ModelStrut}
@@ -211,7 +269,8 @@ def make_adapter(kind: str, **params):
     """
     if kind in ("hydraulic", "pneumatic"):
         import actuators
-        return ModelStrut(actuators.load(kind, params.get("param_set"), **params.get("params", {})))
+        return ModelStrut(actuators.load(kind, params.get("param_set"), **params.get("params", {})),
+                          params.get("param_set"), params.get("params", {}))
     try:
         cls = ADAPTERS[kind]
     except KeyError:

@@ -29,6 +29,7 @@ from . import assets
 __all__ = [
     "PARAM_NAMES",
     "RigError",
+    "Diverged",
     "RigParams",
     "RigPhysics",
     "param_sets",
@@ -50,6 +51,15 @@ SENSORS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_ac
 
 class RigError(ValueError):
     """The MJCF or a rig parameter is unusable; the message names file and key."""
+
+
+class Diverged(RuntimeError):
+    """A physics step produced a bad state (MuJoCo warning).  ``time`` [s] is
+    the start of the step that failed; ``state`` = (qpos, qvel, act) before it."""
+
+    def __init__(self, time: float, state, warnings: list[str]):
+        self.time, self.state, self.warnings = time, state, warnings
+        super().__init__(f"MuJoCo warning(s) {', '.join(warnings)} in the step from t = {time:.6f} s")
 
 
 def param_sets() -> list[str]:
@@ -237,6 +247,7 @@ class RigPhysics(Physics):
         super()._reload_from_data(data)
         m = self.model.ptr
         self._qadr = {j: int(m.jnt_qposadr[m.joint(j).id]) for j in (BODY_Z, WHEEL_Z, ROAD_Z)}
+        self._qs, self._qu, self._qr = (self._qadr[j] for j in (BODY_Z, WHEEL_Z, ROAD_Z))
         self._sens = {n: int(m.sensor_adr[m.sensor(n).id]) for n in SENSORS}
         self._strut = m.actuator(STRUT).id
         self._tyre = m.tendon(TYRE).id
@@ -249,11 +260,35 @@ class RigPhysics(Physics):
     before_forward: tuple = ()
 
     def step(self, nstep: int = 1) -> None:
-        with self.check_invalid_state():
-            mujoco.mj_step(self.model.ptr, self.data.ptr, nstep)
-            for hook in self.before_forward:
-                hook()
-            mujoco.mj_forward(self.model.ptr, self.data.ptr)
+        """``nstep`` physics steps, each checked: MuJoCo answers a bad state
+        (NaN, huge values) by resetting the data and raising only a warning, so
+        the first warning of any step raises :class:`Diverged` with the time and
+        the last good state -- the run never goes on after the reset."""
+        m, d = self.model.ptr, self.data.ptr
+        counts = d.warning.number
+        before = int(counts.sum())
+        t0 = d.time
+        good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
+        for i in range(nstep):
+            mujoco.mj_step(m, d)
+            if counts.sum() != before:
+                names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
+                raise Diverged(t0 + i * m.opt.timestep, good, names)
+            if i < nstep - 1:
+                good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
+        for hook in self.before_forward:
+            hook()
+        mujoco.mj_forward(m, d)
+        if counts.sum() != before:
+            raise Diverged(d.time, good, [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]])
+        q = d.qpos
+        lim = self.divergence_limit
+        if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim):
+            raise Diverged(t0, good, [f"body or wheel more than {lim} m from the road (or not finite)"])
+
+    #: A body or wheel this far [m] from the road piston means the run has
+    #: diverged, long before MuJoCo's own 1e10 limit (``sim.divergence_limit``).
+    divergence_limit = 1.0
 
     # --- ground-truth read-outs (for the trace and metrics, not for controllers)
     def z(self) -> tuple[float, float, float]:

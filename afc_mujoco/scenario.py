@@ -25,6 +25,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, 
 from . import assets, roads
 from .controllers import CONTROLLERS
 from .controllers.force_loop import ForceLoopParams
+from .faults import FaultConfig
+from .sensors import DAQConfig, SensorsConfig
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_overrides",
            "scenario_schema", "scenario_hash"]
@@ -50,6 +52,7 @@ class SimConfig(_Strict):
     control_timestep: PositiveFloat = Field(1e-3, description="control period [s]; a whole multiple of timestep")
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = Field(
         "RK4", description="MuJoCo integrator (RK4: ~1e-7 m error at 1 ms; the others are first order)")
+    divergence_limit: PositiveFloat = Field(1.0, description="stop as diverged when body or wheel is this far from the road [m]")
 
     @model_validator(mode="after")
     def _divides(self):
@@ -162,6 +165,9 @@ class Scenario(_Strict):
     actuator: ActuatorConfig = ActuatorConfig()
     force_loop: ForceLoopParams = Field(ForceLoopParams(), description="desired force -> valve command (hydraulic/pneumatic)")
     controllers: list[ControllerConfig] = Field(..., min_length=1)
+    sensors: SensorsConfig = Field(SensorsConfig(), description="sensor models per channel (default: exact)")
+    daq: DAQConfig = Field(DAQConfig(), description="A/D and D/A converters (default: ideal)")
+    faults: list[FaultConfig] = Field(default_factory=list, description="faults scheduled by time")
     output: OutputConfig = OutputConfig()
 
     _base_dir: Optional[Path] = PrivateAttr(None)

@@ -28,9 +28,11 @@ from dm_control.rl import control
 from . import actuation, metrics as _metrics
 from .controllers import CONTROLLERS, ControlContext, make_controller
 from .controllers.force_loop import ForceLoop
-from .rig import RigParams, RigPhysics, compile_rig
+from .rig import Diverged, RigParams, RigPhysics, compile_rig
 from .scenario import Scenario, make_scenario_road
 from .task import RigTask, TRACE_COLUMNS
+from .sensors import SensorModel
+from .faults import FaultSchedule
 from . import assets
 
 __all__ = ["simulate", "simulate_run", "Result", "RunResult", "SimulationError"]
@@ -93,9 +95,14 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     t0 = time.perf_counter()
     model, adapter, controller, loop = _build(sc, ctrl_cfg, force_loop)
     physics = RigPhysics.from_mj_model(model)
+    physics.divergence_limit = sc.sim.divergence_limit
     n = sc.n_control_steps
     n_sub = sc.sim.n_sub_steps
-    task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter)
+    sensors = None
+    if not (sc.sensors.ideal and not sc.daq.bits):
+        sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, sc.seed)
+    faults = FaultSchedule(sc.faults, adapter) if sc.faults else None
+    task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter, sensors=sensors, faults=faults)
     env = control.Environment(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
     f_cmd = np.zeros(n + 1)
     sig_names = tuple(controller.signal_names)
@@ -124,11 +131,15 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                     u = loop(f, obs)
                     sig[k] = controller.signals() + (u,)
                     obs = step(u).observation
-        except control.PhysicsError as exc:
+        except Diverged as exc:
+            qpos, qvel, act = exc.state
+            state = ", ".join(f"{j} = {qpos[physics._qadr[j]]:.6g} m" for j in ("body_z", "wheel_z", "road_z"))
+            state += ", " + ", ".join(f"{j} velocity = {qvel[physics._qadr[j]]:.6g} m/s" for j in ("body_z", "wheel_z"))
+            if len(act):
+                state += f", actuator states = {[float(a) for a in act]}"
             raise SimulationError(
-                f"scenario {sc.name!r}, run {name!r}: the simulation diverged at t = "
-                f"{physics.data.time:.4f} s (control step {k}); state qpos = {physics.data.qpos.tolist()}, "
-                f"qvel = {physics.data.qvel.tolist()}; {exc}") from None
+                f"scenario {sc.name!r}, run {name!r}: the simulation diverged in the step from t = {exc.time:.4f} s "
+                f"(control step {k}; MuJoCo {', '.join(exc.warnings)}); last good state: {state}") from None
     f_cmd[n] = f_cmd[n - 1] if n else 0.0
     if sig_names and n:
         sig[n] = sig[n - 1]

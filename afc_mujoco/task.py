@@ -57,9 +57,11 @@ class RigTask(control.Task):
     """
 
     def __init__(self, road, n_control_steps: int, physics_timestep: float, n_sub_steps: int,
-                 adapter, random=None):
+                 adapter, random=None, sensors=None, faults=None):
         super().__init__()
         self._adapter = adapter
+        self._sensors = sensors      # afc_mujoco.sensors.SensorModel or None (ideal)
+        self._faults = faults        # afc_mujoco.faults.FaultSchedule or None
         n_phys = n_control_steps * n_sub_steps
         self._half = 0.5 * physics_timestep
         self._inv_half = 1.0 / self._half
@@ -82,9 +84,15 @@ class RigTask(control.Task):
         d.qvel[:] = 0.0
         d.qvel[m.jnt_dofadr[m.joint(_rig.ROAD_Z).id]] = self._road_zd
         self._adapter.initialize(physics)
+        if self._faults is not None:
+            self._faults.reset()
         self._bind(physics)
 
     def before_step(self, action, physics):
+        if self._faults is not None:
+            self._faults.before_step(physics.data.ptr.time, physics)
+        if self._sensors is not None:
+            action = self._sensors.dac(action, self._adapter.command_range)
         self._adapter.apply(action, physics)
 
     def after_step(self, physics):
@@ -97,17 +105,22 @@ class RigTask(control.Task):
         s = d.sensordata
         a = physics._sens
         g = physics.rig.gravity
-        return {
+        obs = {
             "t": d.time,
             # Accelerometers are zeroed at rest (the seed measures from the
             # static equilibrium): the reading minus 1 g.
-            "body_acc": s[a["body_acc"] + 2] - g,
-            "wheel_acc": s[a["wheel_acc"] + 2] - g,
-            "susp_defl": s[a["susp_defl"]],
-            "body_disp": s[a["body_disp"]],
-            "road_disp": s[a["road_disp"]],
-            "f_act": s[a["f_act"]],
+            "body_acc": float(s[a["body_acc"] + 2] - g),
+            "wheel_acc": float(s[a["wheel_acc"] + 2] - g),
+            "susp_defl": float(s[a["susp_defl"]]),
+            "body_disp": float(s[a["body_disp"]]),
+            "road_disp": float(s[a["road_disp"]]),
+            "f_act": float(s[a["f_act"]]),
         }
+        if self._sensors is not None:
+            obs = self._sensors(obs, self._adapter.pressure_force(physics) if self._sensors.pressure else None)
+        if self._faults is not None:
+            obs = self._faults.observe(obs)
+        return obs
 
     def get_reward(self, physics):
         return 0.0

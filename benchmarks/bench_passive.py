@@ -26,7 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import rollout  # noqa: E402
 
-from afc_mujoco.actuation import NoActuator  # noqa: E402
+from afc_mujoco.actuation import NoStrut  # noqa: E402
 from afc_mujoco.recording import write_recording  # noqa: E402
 from afc_mujoco.rig import compile_rig  # noqa: E402
 from afc_mujoco.scenario import parse_scenario  # noqa: E402
@@ -53,7 +53,7 @@ def main():
                          "controllers": [{"kind": "passive"}]})
     n = sc.n_control_steps * sc.sim.n_sub_steps
 
-    model = compile_rig(spec_hook=NoActuator().spec_hook)
+    model = compile_rig(spec_hook=NoStrut().spec_hook)
     data = mujoco.MjData(model)
     state0 = np.empty((1, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
     mujoco.mj_getState(model, data, state0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)

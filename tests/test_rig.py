@@ -52,16 +52,16 @@ def test_tyre_force_law_and_lift_off(make_scenario):
     reference solution within 2 ms."""
     p = _param_file("alleyne_hedrick")
     sc = make_scenario(road=ROADS["step_6cm"], duration=2.0)
-    from afc_mujoco.actuation import NoActuator
+    from afc_mujoco.actuation import NoStrut
     from afc_mujoco.rig import RigPhysics, compile_rig
     from afc_mujoco.task import RigTask
     from dm_control.rl import control
 
-    model = compile_rig(spec_hook=NoActuator().spec_hook)
+    model = compile_rig(spec_hook=NoStrut().spec_hook)
     physics = RigPhysics.from_mj_model(model)
     n = sc.n_control_steps
     road = make_scenario_road(sc)
-    task = RigTask(road, n, 1e-3, 1, NoActuator())
+    task = RigTask(road, n, 1e-3, 1, NoStrut())
     env = control.Environment(physics, task, time_limit=float("inf"))
     dof = model.jnt_dofadr[model.joint("road_z").id]
     W = (p["sprung_mass"] + p["unsprung_mass"]) * 9.81

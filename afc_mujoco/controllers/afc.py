@@ -27,6 +27,19 @@ so the sampled loop is stable for 0 < M'/m_s < 2 and dead-beat at M' = m_s;
 the disturbance is cancelled one sample late (a sharp road edge gets through for
 one control period).
 
+Health monitor (``monitor = true``, the default): the AFC loop trusts two
+sensors completely, so a fault in either turns it into a runaway -- a zero or
+frozen accelerometer makes u_k = u_{k-1} + ... an integrator; an accelerometer
+bias b makes the loop cancel the spring's restoring force and push the body
+away with M'·b.  The monitor trips the loop (its term fades out with
+``fade_tau`` and stays off: the outer controller carries on, towards passive)
+when |Q'| exceeds ``q_limit_g`` × m_s g (6 g by default: the seed's harshest
+road, the 4 cm bump with 50 ms edges, needs 3 g of compensation on the 170 kg
+body), when the body has drifted more than ``error_limit`` (0.1 m) from its set
+value (what an accelerometer bias does first), or when one of the two sensors is frozen to the
+bit for ``stuck_samples`` samples while the other one changes by more than
+1 % g worth of body acceleration.
+
 Mass estimators (components, see :class:`ConstantMass`, :class:`IterativeMass`):
 
 * ``constant`` -- the seed's "crude approximation": M' = mass_ratio × the
@@ -70,6 +83,11 @@ class AFCParams(ParamsBase):
     estimator: MassParams = MassParams()
     h_gain: float = Field(1.0, description="H = 1/G_a for a static actuator gain [-]")
     q_filter_tau: float = Field(0.0, ge=0, description="first-order low-pass on Q' [s] (0 = none)")
+    monitor: bool = Field(True, description="trip the AFC loop on implausible sensors (see the module doc)")
+    q_limit_g: float = Field(6.0, gt=0, description="monitor: trip when |Q'| > q_limit_g x nominal m_s x 9.81 [-]")
+    error_limit: float = Field(0.1, gt=0, description="monitor: trip when |set value - body LVDT| exceeds this [m]")
+    stuck_samples: int = Field(20, ge=2, description="monitor: samples of a frozen accelerometer or load cell while the other moves")
+    fade_tau: float = Field(0.05, gt=0, description="monitor: time constant of the fade-out after a trip [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
 
 
@@ -124,21 +142,77 @@ class AFCElement:
     def __init__(self, p: AFCParams, nominal_mass: float, dt: float):
         self.h = p.h_gain
         self.lp = math.exp(-dt / p.q_filter_tau) if p.q_filter_tau > 0 else 0.0
+        self.monitor = p.monitor
+        self.q_limit = p.q_limit_g * nominal_mass * 9.81
+        self.error_limit = p.error_limit
+        self.mass_scale = nominal_mass
+        self.stuck_n = p.stuck_samples
+        self.fade = math.exp(-dt / p.fade_tau)
+        self._health_reset()
         self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
         self.mass = self.estimator.update(0.0, 0.0) if isinstance(self.estimator, ConstantMass) else \
             self.estimator.mass0
         self.q = 0.0
 
+    def _health_reset(self):
+        self.gain = 1.0       # 1 healthy, fading to 0 once tripped
+        self.tripped = False
+        self.trip_reason = ""
+        self._last = None
+        self._frozen = [0, 0]
+        self._moved = [0.0, 0.0]
+
     def reset(self):
         self.estimator.reset()
         self.mass = getattr(self.estimator, "mass", self.mass)
         self.q = 0.0
+        self._health_reset()
 
-    def __call__(self, f_act: float, body_acc: float, error: float = 0.0, t: float = 0.0) -> float:
-        q = f_act - self.mass * body_acc             # Q' with the mass used so far
-        self.q = self.lp * self.q + (1.0 - self.lp) * q
-        self.mass = self.estimator.update(t, error)  # then learn for the next sample
-        return self.h * self.q
+    def _check(self, f_act: float, body_acc: float):
+        # A frozen sensor: bit-identical readings for stuck_samples samples while
+        # the other sensor's change over the streak amounts to more than 1 % g
+        # of body acceleration (so rest and numerical dust never trip it).
+        if self._last is not None:
+            fa0, a0 = self._last
+            if body_acc == a0:
+                self._frozen[0] += 1
+                self._moved[0] += abs(f_act - fa0) / self.mass_scale
+            else:
+                self._frozen[0], self._moved[0] = 0, 0.0
+            if f_act == fa0:
+                self._frozen[1] += 1
+                self._moved[1] += abs(body_acc - a0)
+            else:
+                self._frozen[1], self._moved[1] = 0, 0.0
+            for i, what in ((0, "accelerometer frozen"), (1, "load cell frozen")):
+                if self._frozen[i] >= self.stuck_n and self._moved[i] > 0.0981:
+                    self.tripped, self.trip_reason = True, what
+        self._last = (f_act, body_acc)
+        if abs(self.q) > self.q_limit:
+            self.tripped, self.trip_reason = True, "|Q'| above the plausible limit"
+
+    def __call__(self, f_act: float, body_acc: float, error: float = 0.0, t: float = 0.0,
+                 mass: float | None = None) -> float:
+        """H·Q' [N] from the load cell f_act [N] and accelerometer body_acc
+        [m/s^2]; ``error`` [m] feeds the iterative estimator; ``mass`` [kg], if
+        given, is an estimate from outside (a fuzzy or neural estimator) used
+        instead of this element's own."""
+        if mass is not None:
+            self.mass = mass
+            q = f_act - mass * body_acc
+            self.q = self.lp * self.q + (1.0 - self.lp) * q
+        else:
+            q = f_act - self.mass * body_acc             # Q' with the mass used so far
+            self.q = self.lp * self.q + (1.0 - self.lp) * q
+            self.mass = self.estimator.update(t, error)  # then learn for the next sample
+        if self.monitor:
+            if not self.tripped:
+                self._check(f_act, body_acc)
+                if abs(error) > self.error_limit:
+                    self.tripped, self.trip_reason = True, "body drifted beyond error_limit"
+            if self.tripped:
+                self.gain *= self.fade
+        return self.gain * self.h * self.q
 
 
 def _saturate(f: float, limit: float | None) -> float:
@@ -148,13 +222,14 @@ def _saturate(f: float, limit: float | None) -> float:
 
 
 class _AFCBase(Controller):
-    signal_names = ("mass_estimate", "afc_force")
+    signal_names = ("mass_estimate", "afc_force", "afc_gain")
 
     def _make_afc(self):
         self.afc = AFCElement(self.params.afc, self.context.nominal_sprung_mass, self.context.dt)
 
     def signals(self):
-        return (self.afc.mass, self.afc.h * self.afc.q)
+        a = self.afc
+        return (a.mass, a.gain * a.h * a.q, a.gain)
 
 
 @register
