@@ -25,7 +25,7 @@ __all__ = ["FaultConfig", "FaultSchedule"]
 
 
 class FaultConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     kind: Literal["sensor_dropout", "sensor_bias", "actuator_loss", "supply_pressure", "payload"]
     start: float = Field(..., ge=0, description="[s]")

@@ -32,6 +32,14 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "appl
            "scenario_schema", "scenario_hash"]
 
 
+#: Longest run [control steps]: the trace of one run is held in memory
+#: (~80 bytes a step plus the controller's signals).
+MAX_CONTROL_STEPS = 20_000_000
+
+#: Largest road displacement [m] a scenario may ask of the rig's piston.
+MAX_ROAD_DISPLACEMENT = 0.5
+
+
 class ScenarioError(ValueError):
     """A scenario (file or override) is invalid.  ``messages`` holds one line per
     problem, each naming the file and the key."""
@@ -42,14 +50,14 @@ class ScenarioError(ValueError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SimConfig(_Strict):
     """Integration and control timing."""
 
-    timestep: PositiveFloat = Field(1e-3, description="physics timestep h [s]")
-    control_timestep: PositiveFloat = Field(1e-3, description="control period [s]; a whole multiple of timestep")
+    timestep: PositiveFloat = Field(1e-3, le=0.1, description="physics timestep h [s]")
+    control_timestep: PositiveFloat = Field(1e-3, le=1.0, description="control period [s]; a whole multiple of timestep")
     integrator: Literal["RK4", "Euler", "implicit", "implicitfast"] = Field(
         "RK4", description="MuJoCo integrator (RK4: ~1e-7 m error at 1 ms; the others are first order)")
     divergence_limit: PositiveFloat = Field(1.0, description="stop as diverged when body or wheel is this far from the road [m]")
@@ -172,6 +180,14 @@ class Scenario(_Strict):
 
     _base_dir: Optional[Path] = PrivateAttr(None)
     _source: str = PrivateAttr("<scenario>")
+
+    @model_validator(mode="after")
+    def _not_too_long(self):
+        n = self.duration / self.sim.control_timestep
+        if n > MAX_CONTROL_STEPS:
+            raise ValueError(f"duration / sim.control_timestep = {n:.3g} control steps; at most "
+                             f"{MAX_CONTROL_STEPS:.0e} per run (the timeseries are kept in memory)")
+        return self
 
     @field_validator("controllers")
     @classmethod
@@ -332,10 +348,25 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     if sc.rig.params != "mjcf" and sc.rig.params not in _rig.param_sets():
         errors.append(f"{source}: rig.params: unknown parameter set {sc.rig.params!r}; "
                       f"known: {', '.join(_rig.param_sets())}, or \"mjcf\"")
+    elif mjcf.is_file():
+        try:
+            _rig.compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides())
+        except _rig.RigError as exc:
+            errors.append(f"{source}: rig.mjcf: {exc}")
     try:
-        roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
+        road = roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
     except (ValueError, OSError) as exc:
         errors.append(f"{source}: road: {exc}")
+    else:
+        import numpy as np
+        t = np.linspace(0.0, sc.duration, 20001)
+        with np.errstate(all="ignore"):
+            z, zd, zdd = road(t)
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(zd)) and np.all(np.isfinite(zdd))):
+            errors.append(f"{source}: road: the profile is not finite over the run")
+        elif np.max(np.abs(z)) > MAX_ROAD_DISPLACEMENT:
+            errors.append(f"{source}: road: the profile reaches {np.max(np.abs(z)):.3g} m; the rig's piston "
+                          f"moves at most {MAX_ROAD_DISPLACEMENT} m")
     if sc.actuator.kind != "ideal":
         import actuators
         try:

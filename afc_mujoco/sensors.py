@@ -41,7 +41,7 @@ CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_a
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class ChannelConfig(_Strict):

@@ -66,7 +66,8 @@ class RigTask(control.Task):
         self._half = 0.5 * physics_timestep
         self._inv_half = 1.0 / self._half
         t_half = np.arange(2 * n_phys + 4) * self._half
-        z, zd, zdd = road(t_half)
+        with np.errstate(over="ignore", under="ignore"):  # e.g. a start far beyond the run
+            z, zd, zdd = road(t_half)
         self._road_z, self._road_zd = float(z[0]), float(zd[0])
         self._road_zq = np.ascontiguousarray(z, dtype=float)
         self._road_zdq = np.ascontiguousarray(zd, dtype=float)

@@ -31,7 +31,7 @@ CONTROLLERS: dict[str, type["Controller"]] = {}
 class ParamsBase(BaseModel):
     """Base of every controller's parameter model (unknown keys refused)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 @dataclass(frozen=True)
