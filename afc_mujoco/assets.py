@@ -57,9 +57,11 @@ STUDY_FOLDERS = ("sweeps", "studies")
 def shipped_scenarios() -> list[Path]:
     """Every shipped scenario file, sorted (not the study files)."""
     root = scenarios_dir()
-    return sorted(p for p in root.rglob("*.toml") if p.relative_to(root).parts[0] not in STUDY_FOLDERS)
+    return sorted(p for p in root.rglob("*.toml")
+                  if p.relative_to(root).parts[0] not in STUDY_FOLDERS or "data" in p.relative_to(root).parts)
 
 
 def shipped_studies(folder: str) -> list[Path]:
-    """Shipped study files of one kind ("sweeps" or "studies"), sorted."""
-    return sorted((scenarios_dir() / folder).rglob("*.toml"))
+    """Shipped study files of one kind ("sweeps" or "studies"), sorted (the
+    scenarios they use, in their ``data/`` subfolder, are not studies)."""
+    return sorted((scenarios_dir() / folder).glob("*.toml"))

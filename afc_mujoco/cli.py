@@ -42,6 +42,11 @@ def _parser() -> argparse.ArgumentParser:
     tune.add_argument("--hysteresis", type=float, default=0.005, help="relay hysteresis, fraction of F_ref [0.005]")
     tune.add_argument("--duration", type=float, default=2.0, help="experiment length [s] [2]")
 
+    # Studies built on simulate(): each module adds its own subcommand.
+    from . import identify, optimise, sweep
+    for mod in (sweep, identify, optimise):
+        mod.add_cli(sub)
+
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
     sub.add_parser("schema", help="print the scenario JSON schema")
     return p
@@ -156,8 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     from .scenario import ScenarioError
     from .rig import RigError
     try:
-        return {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list, "schema": _cmd_schema,
-                "tune-force": _cmd_tune_force}[args.command](args)
+        commands = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list, "schema": _cmd_schema,
+                    "tune-force": _cmd_tune_force}
+        if args.command in commands:
+            return commands[args.command](args)
+        return args.func(args)
     except ScenarioError as exc:
         for line in exc.messages:
             print(f"error: {line}", file=sys.stderr)

@@ -222,7 +222,7 @@ def _format(exc: ValidationError, source: str) -> list[str]:
     out = []
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
         out.append(f"{source}: {key}: {msg}")
     return out
 

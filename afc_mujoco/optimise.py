@@ -54,12 +54,12 @@ import re
 import sys
 import time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Literal, Optional
 
 import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, ValidationError,
+from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, ValidationError,
                       field_validator, model_validator)
 
 from .metrics import METRIC_KEYS
@@ -160,7 +160,7 @@ def _format(exc: ValidationError, source: str) -> list[str]:
     out = []
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
         out.append(f"{source}: {key}: {msg}")
     return out
 
