@@ -269,6 +269,7 @@ class RigPhysics(Physics):
         before = int(counts.sum())
         t0 = d.time
         good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
+        sub = self.substep_hook
         for i in range(nstep):
             mujoco.mj_step(m, d)
             if counts.sum() != before:
@@ -276,6 +277,9 @@ class RigPhysics(Physics):
                 raise Diverged(t0 + i * m.opt.timestep, good, names)
             if i < nstep - 1:
                 good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
+                if sub is not None:  # a consistent read-out between control steps
+                    mujoco.mj_forward(m, d)
+                    sub()
         for hook in self.before_forward:
             hook()
         mujoco.mj_forward(m, d)
@@ -285,6 +289,10 @@ class RigPhysics(Physics):
         lim = self.divergence_limit
         if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim):
             raise Diverged(t0, good, [f"body or wheel more than {lim} m from the road (or not finite)"])
+
+    #: Called after every physics step but the last of :meth:`step` (with the
+    #: data forwarded), to record the trace at the physics rate.
+    substep_hook = None
 
     #: A body or wheel this far [m] from the road piston means the run has
     #: diverged, long before MuJoCo's own 1e10 limit (``sim.divergence_limit``).

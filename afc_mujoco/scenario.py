@@ -128,6 +128,9 @@ class OutputConfig(_Strict):
     record: bool = Field(True, description="write recording.rrd (rerun)")
     timeseries: Literal["csv", "parquet"] = Field("csv", description="timeseries file format")
     figures: bool = Field(True, description="write PNG figures of the four responses")
+    trace: Literal["control", "physics"] = Field(
+        "control", description="timeseries rows at every control step, or every physics step "
+                               "(for slow control loops: metrics from the 1 kHz physics, not the 100 Hz samples)")
 
 
 # ---- roads and controllers: one pydantic model per registered kind -----------

@@ -102,7 +102,8 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     if not (sc.sensors.ideal and not sc.daq.bits):
         sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, sc.seed)
     faults = FaultSchedule(sc.faults, adapter) if sc.faults else None
-    task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter, sensors=sensors, faults=faults)
+    task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter, sensors=sensors, faults=faults,
+                   trace_physics_rate=sc.output.trace == "physics")
     env = control.Environment(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
     f_cmd = np.zeros(n + 1)
     sig_names = tuple(controller.signal_names)
@@ -140,9 +141,15 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
             raise SimulationError(
                 f"scenario {sc.name!r}, run {name!r}: the simulation diverged in the step from t = {exc.time:.4f} s "
                 f"(control step {k}; MuJoCo {', '.join(exc.warnings)}); last good state: {state}") from None
+    physics.substep_hook = None
     f_cmd[n] = f_cmd[n - 1] if n else 0.0
     if sig_names and n:
         sig[n] = sig[n - 1]
+    dt_trace = sc.sim.control_timestep
+    if task._every_physics:  # commands and signals are held between control steps
+        f_cmd = np.concatenate([np.repeat(f_cmd[:-1], n_sub), f_cmd[-1:]])
+        sig = np.concatenate([np.repeat(sig[:-1], n_sub, axis=0), sig[-1:]])
+        dt_trace = sc.sim.timestep
     ts = task.columns(physics, f_cmd)
     for j, s in enumerate(sig_names):
         ts[s] = sig[:, j].copy()
@@ -151,9 +158,9 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
         t_bad = ts["t"][np.argmax(~np.isfinite(ts[bad[0]]))]
         raise SimulationError(f"scenario {sc.name!r}, run {name!r}: non-finite {bad} from t = {t_bad:.4f} s")
     rigp = physics.rig
-    m = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=sc.sim.control_timestep)
+    m = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=dt_trace)
     if CONTROLLERS[ctrl_cfg.kind].needs_actuator:
-        m.update(_metrics.force_tracking_metrics(ts, sc.sim.control_timestep))
+        m.update(_metrics.force_tracking_metrics(ts, dt_trace))
     return RunResult(name=name, controller=ctrl_cfg.kind, timeseries=ts, metrics=m,
                      rig=rigp.as_dict(), wall_time=time.perf_counter() - t0, model=model)
 

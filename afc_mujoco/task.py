@@ -57,7 +57,7 @@ class RigTask(control.Task):
     """
 
     def __init__(self, road, n_control_steps: int, physics_timestep: float, n_sub_steps: int,
-                 adapter, random=None, sensors=None, faults=None):
+                 adapter, random=None, sensors=None, faults=None, trace_physics_rate=False):
         super().__init__()
         self._adapter = adapter
         self._sensors = sensors      # afc_mujoco.sensors.SensorModel or None (ideal)
@@ -72,7 +72,9 @@ class RigTask(control.Task):
         self._road_zq = np.ascontiguousarray(z, dtype=float)
         self._road_zdq = np.ascontiguousarray(zd, dtype=float)
         self._road_zdd = np.ascontiguousarray(zdd, dtype=float)
-        self._n = n_control_steps + 1
+        # Rows: every control step, or every physics step (trace_physics_rate).
+        self._every_physics = trace_physics_rate and n_sub_steps > 1
+        self._n = (n_phys if self._every_physics else n_control_steps) + 1
         self.trace = np.zeros((self._n, 8))  # t, z_s, z_u, z_r, body_acc(true), f_act, ten_tyre, -
         self._k = 0
 
@@ -146,6 +148,8 @@ class RigTask(control.Task):
         """Store row 0 (call right after env.reset())."""
         self._k = 0
         self._store(physics)
+        if self._every_physics:
+            physics.substep_hook = lambda: self.after_step(physics)
 
     def _bind(self, physics):
         m = physics.model.ptr

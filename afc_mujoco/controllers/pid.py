@@ -40,6 +40,8 @@ class PIDParams(ParamsBase):
     kd: float = Field(360.0, description="derivative gain [N s/gain_unit]")
     gain_unit: float = Field(1.0, gt=0, description="displacement unit of the gains [m] (1: SI; 0.01: per cm)")
     setpoint: float = Field(0.0, description="set value r of the body displacement [m]")
+    setpoint_steps: list[tuple[float, float]] = Field(
+        default_factory=list, description="set-value changes [[t [s], r [m]], ...]: r holds from each t on")
     tau_d: float = Field(0.005, gt=0, description="derivative filter time constant [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="output saturation [N] (none: unlimited)")
 
@@ -101,4 +103,13 @@ class PID(Controller):
         self.core.reset()
 
     def __call__(self, obs) -> float:
-        return self.core(obs["body_disp"], self.params.setpoint)
+        return self.core(obs["body_disp"], setpoint_at(self.params, obs["t"]))
+
+
+def setpoint_at(p: PIDParams, t: float) -> float:
+    """The set value [m] at time t [s] (``setpoint``, then ``setpoint_steps``)."""
+    r = p.setpoint
+    for t_i, r_i in p.setpoint_steps:
+        if t >= t_i - 1e-12:
+            r = r_i
+    return r
