@@ -54,12 +54,12 @@ class RigError(ValueError):
 
 
 class Diverged(RuntimeError):
-    """A physics step produced a bad state (MuJoCo warning).  ``time`` [s] is
-    the start of the step that failed; ``state`` = (qpos, qvel, act) before it."""
+    """A control step produced a bad state: it started at ``time`` [s] and
+    ended at ``end`` [s]; ``warnings`` names what was wrong."""
 
-    def __init__(self, time: float, state, warnings: list[str]):
-        self.time, self.state, self.warnings = time, state, warnings
-        super().__init__(f"MuJoCo warning(s) {', '.join(warnings)} in the step from t = {time:.6f} s")
+    def __init__(self, time: float, end: float, warnings: list[str]):
+        self.time, self.end, self.warnings = time, end, warnings
+        super().__init__(f"{', '.join(warnings)} in the control step from t = {time:.6f} s to {end:.6f} s")
 
 
 def param_sets() -> list[str]:
@@ -186,6 +186,9 @@ def compile_rig(
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     if spec_hook is not None:
         spec_hook(spec)
+    # Never let MuJoCo silently reset a diverging state (RigPhysics.step stops
+    # the run instead).
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     try:
         return set_equilibrium(spec)
     except ValueError as exc:
@@ -260,35 +263,36 @@ class RigPhysics(Physics):
     before_forward: tuple = ()
 
     def step(self, nstep: int = 1) -> None:
-        """``nstep`` physics steps, each checked: MuJoCo answers a bad state
-        (NaN, huge values) by resetting the data and raising only a warning, so
-        the first warning of any step raises :class:`Diverged` with the time and
-        the last good state -- the run never goes on after the reset."""
+        """``nstep`` physics steps, then one ``mj_forward``.
+
+        MuJoCo's auto-reset is disabled in every rig model (:func:`compile_rig`),
+        so a bad state is never silently replaced by the initial one: it stays
+        (NaN or growing) and the check after the step raises :class:`Diverged`
+        -- as does any MuJoCo warning (e.g. a NaN command, which MuJoCo would
+        otherwise zero and carry on)."""
         m, d = self.model.ptr, self.data.ptr
-        counts = d.warning.number
-        before = int(counts.sum())
         t0 = d.time
-        good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
         sub = self.substep_hook
-        for i in range(nstep):
+        if sub is None:
+            mujoco.mj_step(m, d, nstep)
+        else:  # a consistent read-out after every physics step
+            for _ in range(nstep - 1):
+                mujoco.mj_step(m, d)
+                mujoco.mj_forward(m, d)
+                sub()
             mujoco.mj_step(m, d)
-            if counts.sum() != before:
-                names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
-                raise Diverged(t0 + i * m.opt.timestep, good, names)
-            if i < nstep - 1:
-                good = (d.qpos.copy(), d.qvel.copy(), d.act.copy())
-                if sub is not None:  # a consistent read-out between control steps
-                    mujoco.mj_forward(m, d)
-                    sub()
         for hook in self.before_forward:
             hook()
         mujoco.mj_forward(m, d)
-        if counts.sum() != before:
-            raise Diverged(d.time, good, [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]])
         q = d.qpos
         lim = self.divergence_limit
-        if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim):
-            raise Diverged(t0, good, [f"body or wheel more than {lim} m from the road (or not finite)"])
+        if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim) \
+                or self._warnings.any():
+            counts = d.warning.number
+            names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
+            if not names:
+                names = [f"body or wheel more than {lim} m from the road (or not finite)"]
+            raise Diverged(t0, d.time, names)
 
     #: Called after every physics step but the last of :meth:`step` (with the
     #: data forwarded), to record the trace at the physics rate.

@@ -133,14 +133,15 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                     sig[k] = controller.signals() + (u,)
                     obs = step(u).observation
         except Diverged as exc:
-            qpos, qvel, act = exc.state
-            state = ", ".join(f"{j} = {qpos[physics._qadr[j]]:.6g} m" for j in ("body_z", "wheel_z", "road_z"))
-            state += ", " + ", ".join(f"{j} velocity = {qvel[physics._qadr[j]]:.6g} m/s" for j in ("body_z", "wheel_z"))
-            if len(act):
-                state += f", actuator states = {[float(a) for a in act]}"
+            row = task.trace[task._k]
+            state = (f"z_s = {row[1]:.6g} m, z_u = {row[2]:.6g} m, z_r = {row[3]:.6g} m, "
+                     f"body acceleration = {row[4]:.6g} m/s^2, strut force = {row[5]:.6g} N at t = {row[0]:.4f} s")
+            if physics.data.act.size:
+                state += f"; actuator states now {[float(a) for a in physics.data.act]}"
             raise SimulationError(
-                f"scenario {sc.name!r}, run {name!r}: the simulation diverged in the step from t = {exc.time:.4f} s "
-                f"(control step {k}; MuJoCo {', '.join(exc.warnings)}); last good state: {state}") from None
+                f"scenario {sc.name!r}, run {name!r}: the simulation diverged in the control step from "
+                f"t = {exc.time:.4f} s to {exc.end:.4f} s (step {k}; {', '.join(exc.warnings)}); "
+                f"last good state: {state}") from None
     physics.substep_hook = None
     f_cmd[n] = f_cmd[n - 1] if n else 0.0
     if sig_names and n:
