@@ -2,7 +2,8 @@
 
 Exit codes: 0 success; 2 bad input (scenario, override, MJCF) -- one line per
 problem naming file and key, nothing written; 3 the simulation failed
-(diverged) -- nothing written; 130 interrupted (Ctrl-C) -- nothing half-written.
+(diverged) -- nothing written; 130 interrupted (Ctrl-C or SIGTERM) -- nothing
+half-written (every file goes to a temporary name, removed on interruption).
 """
 
 from __future__ import annotations
@@ -155,8 +156,16 @@ def _cmd_schema(args) -> int:
     return 0
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM (kill): unwind like Ctrl-C, so temporary files are removed
+
+
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "disable")
+    import signal
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     args = _parser().parse_args(argv)
     from .scenario import ScenarioError
     from .rig import RigError

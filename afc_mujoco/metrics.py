@@ -234,9 +234,10 @@ def force_tracking_metrics(ts: Mapping[str, np.ndarray], dt: float,
         out[key] = None
         if ref == 0 or nper < 16:
             continue
-        f, pxy = signal.csd(f_cmd, f_act, fs=fs, nperseg=nper)
-        _, pxx = signal.welch(f_cmd, fs=fs, nperseg=nper)
-        _, coh = signal.coherence(f_cmd, f_act, fs=fs, nperseg=nper)
+        with np.errstate(invalid="ignore", divide="ignore"):  # bins without power: coherence NaN
+            f, pxy = signal.csd(f_cmd, f_act, fs=fs, nperseg=nper)
+            _, pxx = signal.welch(f_cmd, fs=fs, nperseg=nper)
+            _, coh = signal.coherence(f_cmd, f_act, fs=fs, nperseg=nper)
         i = int(np.argmin(np.abs(f - f0)))
         if abs(f[i] - f0) <= 0.5 * (f[1] - f[0]) and coh[i] >= 0.8 and pxx[i] > 0:
             out[key] = float(-np.degrees(np.angle(pxy[i] / pxx[i])))

@@ -38,11 +38,15 @@ def atomic_write(path: Path, data: bytes | str) -> None:
     """Write ``data`` to ``path`` via a temporary file and a rename."""
     tmp = path.with_name(path.name + ".tmp")
     mode = "wb" if isinstance(data, bytes) else "w"
-    with open(tmp, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8", "newline": ""})) as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8", "newline": ""})) as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: leave no half file
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def versions() -> dict[str, str]:
@@ -119,8 +123,12 @@ def _parquet(path: Path, cols, names, values) -> None:
         raise RuntimeError("timeseries = \"parquet\" needs pyarrow: pip install 'afc-mujoco[parquet]'") from None
     table = pa.table({"run": names, **{c: values[:, j] for j, c in enumerate(cols)}})
     tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_outputs(result, out_dir: Path, record: bool = True, models: dict | None = None) -> list[Path]:

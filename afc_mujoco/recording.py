@@ -103,6 +103,7 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
     rec = rr.RecordingStream("afc_mujoco", recording_id=recording_id or scenario_name,
                              send_properties=False)
     rec.save(str(tmp), default_blueprint=blueprint(list(runs)))
+    ok = False
     try:
         for i, (name, run) in enumerate(runs.items()):
             ts = run.timeseries
@@ -136,8 +137,11 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
                 rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=ts[extra]))
             road = f"/plots/road/{name}"
             rec.send_columns(road, indexes=[times], columns=rr.Scalars.columns(scalars=ts["z_r"]))
+        ok = True
     finally:
         rec.flush()
         rec.disconnect()
+        if not ok:
+            tmp.unlink(missing_ok=True)
     os.replace(tmp, path)
     return path

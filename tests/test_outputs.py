@@ -112,3 +112,21 @@ def test_no_record_and_interrupted_runs_leave_no_half_files(tmp_path, monkeypatc
     monkeypatch.setattr(sim, "simulate_run", boom)
     assert main(["run", str(sc), "--out", str(tmp_path / "out")]) == 130
     assert not (tmp_path / "out").exists()
+
+
+def test_sigterm_during_a_run_exits_non_zero_and_leaves_no_half_file(tmp_path):
+    """A real kill: the CLI in a subprocess gets SIGTERM mid-run."""
+    import signal
+    import sys
+    import time
+    sc = tmp_path / "sc.toml"
+    sc.write_text(SCENARIO.replace("duration = 1.5", "duration = 120.0"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "afc_mujoco.cli", "run", str(sc), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert "interrupted" in err
+    assert not out.exists() or not any(out.iterdir())
