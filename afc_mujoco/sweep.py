@@ -28,6 +28,7 @@ error names the file and the key)::
     x = "rig.sprung_mass"            # x axis of the plots (default: the first swept key)
     metric = "body_acc_rms"          # y of the plots (a key of afc_mujoco.metrics.METRIC_KEYS)
     log_y = "auto"                   # true | false | "auto" (log when positive values span > 30x)
+    x_marks = [0.0, 2.0]             # optional reference x values (dashed lines), x_marks_label their legend
 
 Cases.  Grid values are TOML values (numbers, strings, booleans, lists) or a
 range ``{start, stop, step}`` / ``{start, stop, num}`` (stop included, values
@@ -232,6 +233,8 @@ class PlotConfig(_Strict):
     x: Optional[str] = Field(None, description="swept key on the x axis (default: the first)")
     metric: str = Field("body_acc_rms", description="metric on the y axis")
     log_y: Union[bool, Literal["auto"]] = "auto"
+    x_marks: list[float] = Field(default_factory=list, description="reference x values: dashed vertical lines")
+    x_marks_label: str = Field("", description="legend entry of the x_marks")
 
     @field_validator("metric")
     @classmethod
@@ -411,13 +414,15 @@ def _read_toml(path: Path) -> dict:
         raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
 
 
-def load_sweep(path: str | Path, overrides: list[str] | None = None) -> Sweep:
-    """Read and validate a sweep file, its base scenario and every case.
+def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases: bool = False) -> Sweep:
+    """Read and validate a sweep file and its base scenario; build every case.
 
     ``overrides`` (the CLI's ``--set``) follow the file's ``set``.  Raises
     :class:`~afc_mujoco.scenario.ScenarioError` for a malformed sweep (unknown
-    key, bad distribution, missing scenario, a swept key the scenario has not);
-    a case with an invalid value only gets its ``error`` set.
+    key, bad distribution, missing scenario, a swept key the scenario has not).
+    A case with an invalid value is the case's failure, not the sweep's: the
+    worker that runs it records the error; ``check_cases`` validates every
+    case here too and sets its ``error`` (such cases are then not dispatched).
     """
     path = Path(path)
     src = str(path)
@@ -467,7 +472,8 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None) -> Sweep:
         case_src = f"{src} case {case.index}"
         try:
             case.raw = _case_raw(base, case, spec.runs, case_src)
-            parse_scenario(case.raw, source=case_src, base_dir=base_dir)
+            if check_cases:
+                parse_scenario(case.raw, source=case_src, base_dir=base_dir)
         except ScenarioError as exc:
             case.error = _one_line(exc)
 
@@ -535,7 +541,7 @@ def run_case(task: CaseTask) -> CaseResult:
             name = cfg.name or cfg.kind
             try:
                 m = simulate_run(sc, i).metrics
-                runs.append(RunRecord(name, cfg.kind, {k: float(m[k]) for k in METRIC_KEYS}))
+                runs.append(RunRecord(name, cfg.kind, {k: None if v is None else float(v) for k, v in m.items()}))
             except Exception as exc:  # a diverging run, or anything else: record, go on
                 runs.append(RunRecord(name, cfg.kind, None, _one_line(exc)))
     return CaseResult(task.index, sc.seed, runs, None, time.perf_counter() - t0, worker)
@@ -568,17 +574,23 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
                file=sys.stderr, disable=not progress, dynamic_ncols=True)
     window = max(1, int(getattr(ex, "max_pending", 2 * (os.cpu_count() or 1))))
     pending: dict[cf.Future, Case] = {}
+    failed = [len(done)]   # cases with a failed run (the invalid ones so far)
+
+    def record(r: CaseResult):
+        done[r.index] = r
+        failed[0] += bool(r.error or any(x.error for x in r.runs))
+        bar.update(1)
+        bar.set_postfix(failed=failed[0], refresh=False)
 
     def collect():
         finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
         for f in finished:
             c = pending.pop(f)
             try:
-                done[c.index] = f.result()
+                r = f.result()
             except Exception as exc:  # the worker itself failed (died, could not unpickle...)
-                done[c.index] = CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}")
-            bar.update(1)
-        bar.set_postfix(failed=sum(1 for r in done.values() if r.error or any(x.error for x in r.runs)), refresh=False)
+                r = CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}")
+            record(r)
 
     try:
         for c in todo:
@@ -587,8 +599,7 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
             try:
                 pending[ex.submit(run_case, CaseTask(c.index, c.seed, c.raw, f"{sweep.source} case {c.index}", base_dir))] = c
             except Exception as exc:  # e.g. a broken pool
-                done[c.index] = CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}")
-                bar.update(1)
+                record(CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}"))
         while pending:
             collect()
     except BaseException:
@@ -613,7 +624,12 @@ def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
     """(columns, rows) of results.csv: one row per case x run, in case order."""
     sw = result.sweep
     baselines = [b for b in BASELINES if _find_baseline(b, sw.run_names, sw.run_kinds)]
-    cols = (["case", "seed"] + sw.keys + ["run", "controller"] + list(METRIC_KEYS)
+    # METRIC_KEYS, then any others a run reports (e.g. force tracking of a strut), first seen first
+    metric_keys = list(METRIC_KEYS)
+    for cr in result.cases:
+        for r in cr.runs:
+            metric_keys += [k for k in (r.metrics or {}) if k not in metric_keys]
+    cols = (["case", "seed"] + sw.keys + ["run", "controller"] + metric_keys
             + [f"{k}_reduction_vs_{b}_pct" for b in baselines for k in HEADLINE_METRICS] + ["error"])
     cases = {c.index: c for c in sw.cases}
     rows = []
@@ -625,7 +641,7 @@ def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
         by_name = {r.name: r for r in recs}
         for r in recs:
             row = [cr.index, cr.seed, *values, r.name, r.controller]
-            row += [r.metrics[k] if r.metrics else None for k in METRIC_KEYS]
+            row += [(r.metrics or {}).get(k) for k in metric_keys]
             for b in baselines:
                 bn = _find_baseline(b, names, kinds)
                 bm = by_name[bn].metrics if bn else None
@@ -668,7 +684,9 @@ def results_parquet(cols, rows) -> bytes | None:
     for j, c in enumerate(cols):
         col = [row[j] for row in rows]
         vals = [v for v in col if v is not None]
-        if all(isinstance(v, bool) for v in vals) and vals:
+        if c in ("run", "controller", "error"):
+            typ = pa.string()
+        elif all(isinstance(v, bool) for v in vals) and vals:
             typ = pa.bool_()
         elif all(isinstance(v, int) and not isinstance(v, bool) for v in vals) and vals:
             typ = pa.int64()
@@ -735,7 +753,7 @@ def summary_markdown(result: SweepResult, cols, rows) -> str:
 
 def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[str], log_y) -> bytes:
     """PNG bytes: ``ycol`` against the plot key, one colour per run (the same in
-    every plot), failed runs as red crosses along the bottom."""
+    every plot), failed runs as crosses of that colour along the bottom."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -769,10 +787,12 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
         bad = [xpos(r[ix[xkey]]) for r in rs if r[ix["error"]]]
         if bad:
             tr = blended_transform_factory(ax.transData, ax.transAxes)
-            ax.plot(bad, [0.02 + 0.03 * i] * len(bad), "x", color="red", mec=colour[run], ms=7, mew=1.8,
+            ax.plot(bad, [0.02 + 0.03 * i] * len(bad), "x", color=colour[run], ms=7, mew=1.8,
                     transform=tr, label=f"{run}: failed")
     if log_y is True or (log_y == "auto" and ys_pos and max(ys_pos) > 30 * min(ys_pos)):
         ax.set_yscale("log")
+    for j, xm in enumerate(sw.spec.plot.x_marks if numeric else []):
+        ax.axvline(xm, color="0.4", ls="--", lw=1.0, label=(sw.spec.plot.x_marks_label or None) if j == 0 else None)
     if not numeric:
         ax.set_xticks(range(len(cats)), cats)
     ax.set_xlabel(xkey)
@@ -839,6 +859,7 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
 
 def add_cli(subparsers) -> None:
     """Add the ``sweep`` subcommand to an argparse subparsers object."""
+    import argparse
     from .executors import EXECUTOR_HELP
     p = subparsers.add_parser("sweep", help="robustness sweep: grid / Monte Carlo cases of a scenario",
                               description="Run every case of a sweep file (scenarios/sweeps/README.md) and "
@@ -848,8 +869,10 @@ def add_cli(subparsers) -> None:
     p.add_argument("--out", type=Path, help="output folder [runs/<sweep name>/]")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key in every case, after the file's `set` (repeatable)")
-    p.add_argument("--dry-run", action="store_true", help="list the cases (index, seed, overrides) and exit")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate and list the cases (index, seed, overrides) and exit; nothing runs")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr [when stderr is a terminal]")
     p.set_defaults(func=cli_main)
 
 
@@ -867,7 +890,7 @@ def _resolve(name: str) -> Path:
 def cli_main(args) -> int:
     """Run ``afc-mujoco sweep``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     from .executors import ExecutorError, make_executor
-    sweep = load_sweep(_resolve(args.sweep), args.overrides)
+    sweep = load_sweep(_resolve(args.sweep), args.overrides, check_cases=args.dry_run)
     if args.dry_run:
         for c in sweep.cases:
             print(f"case {c.index:>5}  seed {c.seed:>10}  {' '.join(c.overrides)}"
@@ -879,7 +902,8 @@ def cli_main(args) -> int:
     except ExecutorError as exc:
         raise ScenarioError([str(exc)]) from None
     try:
-        result = run_sweep(sweep, ex, progress=not args.no_progress)
+        progress = sys.stderr.isatty() if args.progress is None else args.progress
+        result = run_sweep(sweep, ex, progress=progress)
     except BaseException:
         ex.shutdown(wait=False, cancel_futures=True)
         raise

@@ -106,7 +106,7 @@ def test_divergence_stops_with_scenario_time_and_state(make_scenario, tmp_path):
     with pytest.raises(SimulationError) as exc:
         simulate_run(sc)
     msg = str(exc.value)
-    assert "'unstable'" in msg and "diverged" in msg and "t = 0.1" in msg and "body_z = " in msg
+    assert "'unstable'" in msg and "diverged" in msg and "t = 0.1" in msg and "z_s = " in msg
     path = tmp_path / "unstable.toml"
     path.write_text('name = "unstable"\nduration = 3.0\n[road]\nkind = "sine"\n[[controllers]]\nkind = "pid_afc"\n'
                     '[controllers.afc]\nmonitor = false\n[controllers.afc.estimator]\nmass_ratio = 2.5\n')
