@@ -7,7 +7,6 @@ the repository; in an installed wheel they are package data
 
 from __future__ import annotations
 
-import importlib.resources
 from pathlib import Path
 
 __all__ = ["mjcf_dir", "scenarios_dir", "data_dir", "resolve_mjcf", "shipped_scenarios"]
@@ -16,10 +15,10 @@ _REPO = Path(__file__).resolve().parent.parent
 
 
 def _package_dir(name: str, repo_folder: str) -> Path:
-    local = _REPO / repo_folder
+    local = _REPO / repo_folder                  # source checkout / editable install
     if local.is_dir():
         return local
-    return Path(str(importlib.resources.files(name)))
+    return Path(__file__).resolve().parent / name.rsplit(".", 1)[1]   # wheel: afc_mujoco/<folder>
 
 
 def mjcf_dir() -> Path:
