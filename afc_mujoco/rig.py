@@ -251,6 +251,7 @@ class RigPhysics(Physics):
         m = self.model.ptr
         self._qadr = {j: int(m.jnt_qposadr[m.joint(j).id]) for j in (BODY_Z, WHEEL_Z, ROAD_Z)}
         self._qs, self._qu, self._qr = (self._qadr[j] for j in (BODY_Z, WHEEL_Z, ROAD_Z))
+        self._no_warnings = bytes(self._warnings.nbytes)  # all counters zero (tobytes is 10x cheaper than any())
         self._sens = {n: int(m.sensor_adr[m.sensor(n).id]) for n in SENSORS}
         self._strut = m.actuator(STRUT).id
         self._tyre = m.tendon(TYRE).id
@@ -287,7 +288,7 @@ class RigPhysics(Physics):
         q = d.qpos
         lim = self.divergence_limit
         if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim) \
-                or self._warnings.any():
+                or self._warnings.tobytes() != self._no_warnings:
             counts = d.warning.number
             names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
             if not names:
