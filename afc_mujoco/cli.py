@@ -44,8 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     tune.add_argument("--duration", type=float, default=2.0, help="experiment length [s] [2]")
 
     # Studies built on simulate(): each module adds its own subcommand.
-    from . import identify, optimise, sweep
-    for mod in (sweep, identify, optimise):
+    from . import identify, optimise, sweep, train_fnafc
+    for mod in (sweep, identify, optimise, train_fnafc):
         mod.add_cli(sub)
 
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")

@@ -12,6 +12,8 @@ Files in the output folder (default ``runs/<scenario name>/``):
 ``comparison.md/.csv`` the comparison table (scenarios with several runs)
 ``responses.png``     the seed's four responses, one line per run
 ``force_tracking.png`` desired vs actual strut force of every active run
+``psd.png``, ``vibration.json`` suspension PSD and band RMS at the modes (input-shaping runs)
+``mass_estimate.png`` the estimated mass of runs that learn it
 ``recording.rrd``     the rerun recording with its default blueprint
 ``manifest.json``     versions, scenario hash, seed, wall time
 """
@@ -159,6 +161,8 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
         png = force_tracking_figure(result)
         if png is not None:
             put("force_tracking.png", png)
+        from .report_shaping import write_shaping_outputs
+        written += write_shaping_outputs(result, out_dir)   # psd.png, vibration.json, mass_estimate.png
     if record and sc.output.record:
         from .recording import write_recording
         models = models or {k: r.model for k, r in result.runs.items()}

@@ -25,7 +25,7 @@ def _reductions(name):
 @pytest.mark.parametrize("name", ["headline_hydraulic_sine_1p5hz_3p5cm", "headline_hydraulic_sine_0p8hz_1p25cm"])
 def test_afc_schemes_meet_the_headline_on_the_seed_sines(name):
     """>= 70 % reduction against passive and >= 50 % against PID, RMS body
-    acceleration and displacement (measured: 98-100 % on both)."""
+    acceleration and displacement (measured: 97-100 % on both)."""
     for (scheme, key), (vs_passive, vs_pid) in _reductions(name).items():
         assert vs_passive >= 70.0, (scheme, key, vs_passive)
         assert vs_pid >= 50.0, (scheme, key, vs_pid)
@@ -34,7 +34,7 @@ def test_afc_schemes_meet_the_headline_on_the_seed_sines(name):
 @pytest.mark.xfail(strict=True, reason=(
     "target out of reach with this strut: the 4 cm bump's 50 ms edges move the road at up to 1.5 m/s, "
     "the 3 mm spool passes 1.0 m/s of stroke speed at no load; while it saturates the strut transmits "
-    "the edge (measured: pid_afc body acc +2 % / disp -65 % vs passive, skyhook_afc acc -11 % / disp +62 %)"))
+    "the edge (measured: pid_afc body acc -2 % / disp -112 % vs passive, skyhook_afc acc +5 % / disp +19 %)"))
 def test_afc_schemes_meet_the_headline_on_the_4cm_bump():
     for (scheme, key), (vs_passive, vs_pid) in _reductions("headline_hydraulic_bump_4cm").items():
         assert vs_passive >= 70.0 and vs_pid >= 50.0, (scheme, key, vs_passive, vs_pid)

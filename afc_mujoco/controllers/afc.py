@@ -35,10 +35,11 @@ away with M'·b.  The monitor trips the loop (its term fades out with
 ``fade_tau`` and stays off: the outer controller carries on, towards passive)
 when |Q'| exceeds ``q_limit_g`` × m_s g (6 g by default: the seed's harshest
 road, the 4 cm bump with 50 ms edges, needs 3 g of compensation on the 170 kg
-body), when the body has drifted more than ``error_limit`` (0.1 m) from its set
-value (what an accelerometer bias does first), or when one of the two sensors is frozen to the
-bit for ``stuck_samples`` samples while the other one changes by more than
-1 % g worth of body acceleration.
+body), when the body has drifted more than ``error_limit`` (0.2 m) from its set
+value (what an accelerometer bias does first), or when the accelerometer is
+frozen to the bit for ``stuck_samples`` samples while the load cell changes by
+more than 1 % g worth of body acceleration.  (A frozen load cell needs no
+trip: with F_a' constant the loop is plain acceleration feedback, stable.)
 
 Mass estimators (components, see :class:`ConstantMass`, :class:`IterativeMass`):
 
@@ -85,8 +86,8 @@ class AFCParams(ParamsBase):
     q_filter_tau: float = Field(0.0, ge=0, description="first-order low-pass on Q' [s] (0 = none)")
     monitor: bool = Field(True, description="trip the AFC loop on implausible sensors (see the module doc)")
     q_limit_g: float = Field(6.0, gt=0, description="monitor: trip when |Q'| > q_limit_g x nominal m_s x 9.81 [-]")
-    error_limit: float = Field(0.1, gt=0, description="monitor: trip when |set value - body LVDT| exceeds this [m]")
-    stuck_samples: int = Field(20, ge=2, description="monitor: samples of a frozen accelerometer or load cell while the other moves")
+    error_limit: float = Field(0.2, gt=0, description="monitor: trip when |set value - body LVDT| exceeds this [m]")
+    stuck_samples: int = Field(20, ge=2, description="monitor: samples of a frozen accelerometer while the load cell moves")
     fade_tau: float = Field(0.05, gt=0, description="monitor: time constant of the fade-out after a trip [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
 
@@ -169,9 +170,12 @@ class AFCElement:
         self._health_reset()
 
     def _check(self, f_act: float, body_acc: float):
-        # A frozen sensor: bit-identical readings for stuck_samples samples while
-        # the other sensor's change over the streak amounts to more than 1 % g
-        # of body acceleration (so rest and numerical dust never trip it).
+        # A frozen accelerometer: bit-identical readings for stuck_samples
+        # samples while the load cell's change over the streak amounts to more
+        # than 1 % g of body acceleration (so rest and numerical dust never trip
+        # it).  A frozen load cell is not checked: with F_a' constant the loop is
+        # plain acceleration feedback, stable -- and a saturated strut reads a
+        # constant force legitimately.
         if self._last is not None:
             fa0, a0 = self._last
             if body_acc == a0:
@@ -179,14 +183,8 @@ class AFCElement:
                 self._moved[0] += abs(f_act - fa0) / self.mass_scale
             else:
                 self._frozen[0], self._moved[0] = 0, 0.0
-            if f_act == fa0:
-                self._frozen[1] += 1
-                self._moved[1] += abs(body_acc - a0)
-            else:
-                self._frozen[1], self._moved[1] = 0, 0.0
-            for i, what in ((0, "accelerometer frozen"), (1, "load cell frozen")):
-                if self._frozen[i] >= self.stuck_n and self._moved[i] > 0.0981:
-                    self.tripped, self.trip_reason = True, what
+            if self._frozen[0] >= self.stuck_n and self._moved[0] > 0.0981:
+                self.tripped, self.trip_reason = True, "accelerometer frozen"
         self._last = (f_act, body_acc)
         if abs(self.q) > self.q_limit:
             self.tripped, self.trip_reason = True, "|Q'| above the plausible limit"

@@ -31,6 +31,10 @@ CASES = {
     "seed/headline_hydraulic_bump_4cm.toml": ["duration=3"],
     "seed/ch5_force_tracking_hydraulic.toml": ["duration=3"],
     "seed/ch7_force_tracking_pneumatic.toml": ["duration=3"],
+    "seed/ch3_fig8_12_three_bumps_hydraulic.toml": ["duration=3"],
+    "seed/ch6_fig5_bang_bang_8cm_hydraulic.toml": ["duration=3"],
+    "seed/ch7_sanafc_fig11_sine_1p5hz_3p5cm_pneumatic.toml": ["duration=3"],
+    "seed/ch7_sanafc_fig12_sine_0p8hz_1p25cm_pneumatic.toml": ["duration=3"],
 }
 
 

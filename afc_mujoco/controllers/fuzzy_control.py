@@ -1,0 +1,486 @@
+r"""Fuzzy controllers of the seed's chapters 2 and 5: ``fl``, ``flafc``, ``af``, ``af_afc``.
+
+Compositions of :mod:`afc_mujoco.intelligent.fuzzy` (Mamdani FL),
+:mod:`afc_mujoco.intelligent.adaptive_fuzzy` (Wang's adaptive Takagi-Sugeno system) and
+the AFC element of :mod:`.afc`.  Observations only; no velocity sensor, so every velocity
+is a complementary filter (:class:`RateEstimator`) of an LVDT and accelerometers.
+
+``fl`` (ch. 2): F = FL(susp_defl, susp_vel), the 7x7 Mamdani controller with its input
+gains ``defl_gain`` [1/m], ``vel_gain`` [s/m] and output gain ``force_gain`` [N]; the
+suspension velocity is the LVDT difference blended with the integrated relative
+acceleration (body_acc - wheel_acc) at ``tau_v``.
+
+``flafc`` (ch. 2): the same FL plus the AFC loop, F = FL + H (F_a' - M' a').  M' by the
+chapter's "crude approximation" (``afc.estimator.method = "constant"``) or by its
+"fuzzy logic iterative learning AFC" (``method = "ilc"``, :class:`.afc.IterativeMass`):
+the learning signal is ``ilc_error_rms``, the RMS over each learning iteration of the
+measured error (set value 0 - body LVDT) [m]; M' rises by Phi x that norm per
+iteration and stops at its clip.
+
+``af`` (ch. 5, AF1): an adaptive TS fuzzy controller on the error e = r - z_s (body
+LVDT) and its rate de = r' - z_s', scaled to [-1, 1] by ``k_e`` [1/m] and ``k_de`` [s/m];
+3 x 3 rules (N, Z, P), output within +-``force_max`` (2000 N).  Consequents start as a
+PD table F = force_max sat(c_e + c_de) (small-signal gains ~0.62 force_max k_e N/m and
+~0.62 force_max k_de N s/m: the Gaussian interpolation flattens the table's unit slope).
+*What it learns on*: L1 = 1/2 eps^2 with the measured normalised tracking error
+eps = k_e e + k_de de (``af1_error``): the body LVDT against the set value.  Its gradient
+through the plant needs only the plant's sign (more force lifts the body, eps falls):
+dL1/df = -eps, applied at the inputs of the force that produced it (one step back).
+The set value r (``reference``): ``"setpoint"`` holds the body at a constant level; on a
+road *step* (a permanent change of level) that keeps the suspension compressed by the
+step for ever, so ``"road"`` makes r a critically damped second-order model of the road
+LVDT at ``ref_omega`` [rad/s]: the body is asked to follow the new level without
+overshoot.  eps -> 0 once the body has settled, so the consequents stop moving.
+
+``af_afc`` (ch. 5): AF1 as above plus the AFC loop whose mass comes from AF2, a second
+adaptive TS system on (body_acc, susp_defl) scaled by ``k_sa`` [s^2/m], ``k_sd`` [1/m],
+output M' in ``mass_range`` [kg].  *What it learns on*: AFC's premise is that the
+disturbance Q = m a - F_a changes slowly next to the strut force, so with the right mass
+the estimate Q' = F_a' - M' a' barely changes over one control step.  The learning signal
+is that one-step change, r_k = dF_a' - M' da' (increments of load cell and accelerometer
+over a step, ``af2_residual`` [N]), minimised by normalised LMS:
+L2 = 1/2 r^2 / ((K_02 da)^2 + (K_02 a_min)^2), dL2/df = -K_02 r da / ((K_02 da)^2 +
+(K_02 a_min)^2) (K_02 the output half-range, the denominator held constant), updated
+only while the body acceleration changes by more than ``excitation`` m/s^2 in a step
+(no excitation, no information).  Both signals come from the load cell and the
+accelerometer, as the AFC law itself does.
+
+Mass range: the seed prints 0-100 kg for AF2 but its own m_s is 290 kg.  The AFC loop
+makes the body respond to the outer force as a mass M' (its sampled recursion is
+u_k = (1 - M'/m_s) u_{k-1} + ...): M' well below m_s only slows the cancellation (a
+100 kg estimate leaves 2/3 of every disturbance to the outer loop for ~3 samples and
+scales the outer gains by m_s/M'), M' = m_s cancels dead-beat and M' > 2 m_s is unstable.
+The default range [50, 450] kg contains the nominal 290 kg with room for +-50 % payload
+changes and stays below the stability bound.
+
+Signals (timeseries columns): see each class's ``signal_names``; parameters of the
+adaptive systems are the physical consequents ``af1_y0..8`` [N] and ``af2_y0..8`` [kg]
+(rule order: e / body_acc N, Z, P outer, de / susp_defl inner); their centres and widths
+learn too when their rates are non-zero (``af1_xs_drift``: RMS change of the normalised
+centres and widths).  Deterministic: no randomness.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, Optional
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from ..intelligent.adaptive_fuzzy import AdaptiveFuzzy
+from ..intelligent.fuzzy import DEFAULT_WIDTH, MamdaniFuzzy, RULE_TABLE
+from .afc import AFCElement, AFCParams, MassParams
+from .base import Controller, ParamsBase, register
+
+__all__ = ["RateEstimator", "RoadReference", "FLParams", "AFParams", "MassFuzzyParams",
+           "FuzzyLogic", "FLAFC", "AdaptiveFuzzyControl", "AdaptiveFuzzyAFC"]
+
+
+class RateEstimator:
+    """Rate of a displacement sensor [m/s]: complementary filter of its difference
+    (below 1/tau) and of an integrated acceleration (above), no lag at the crossover.
+
+    ``__call__(x, a)``: x the displacement [m], a its second derivative [m/s^2].
+    """
+
+    def __init__(self, dt: float, tau: float):
+        self.dt = dt
+        self.alpha = math.exp(-dt / tau)
+        self.reset()
+
+    def reset(self):
+        self.x_prev = None
+        self.v = 0.0
+
+    def __call__(self, x: float, a: float) -> float:
+        if self.x_prev is not None:
+            self.v = self.alpha * (self.v + self.dt * a) + (1.0 - self.alpha) * (x - self.x_prev) / self.dt
+        self.x_prev = x
+        return self.v
+
+
+class RoadReference:
+    """Set value r, r' [m, m/s]: constant, or a critically damped second-order model of
+    the road LVDT at omega [rad/s] (semi-implicit Euler at dt; omega dt << 1)."""
+
+    def __init__(self, kind: str, setpoint: float, omega: float, dt: float):
+        self.kind, self.setpoint, self.w, self.dt = kind, setpoint, omega, dt
+        self.reset()
+
+    def reset(self):
+        self.r, self.rd = self.setpoint, 0.0
+
+    def __call__(self, road: float) -> tuple[float, float]:
+        if self.kind == "road":
+            w = self.w
+            self.rd += self.dt * (w * w * (self.setpoint + road - self.r) - 2.0 * w * self.rd)
+            self.r += self.dt * self.rd
+        return self.r, self.rd
+
+
+def _saturate(f: float, limit: float | None) -> float:
+    if limit is None:
+        return f
+    return limit if f > limit else (-limit if f < -limit else f)
+
+
+# -- fl / flafc (ch. 2) --------------------------------------------------------------
+
+class FLParams(ParamsBase):
+    defl_gain: float = Field(25.0, description="input gain of susp_defl [1/m] (sign flips mirror the table)")
+    vel_gain: float = Field(2.0, description="input gain of the suspension velocity [s/m]")
+    force_gain: float = Field(2000.0, gt=0, description="output gain of the universe [-1, 1] [N]")
+    input_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the input sets [normalised]")
+    output_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the output sets [normalised]")
+    n_grid: int = Field(101, ge=11, description="COG grid points (odd)")
+    rules: Optional[list[list[str]]] = Field(None, description="7x7 label table (rows deflection, columns velocity)")
+    tau_v: float = Field(0.02, gt=0, description="crossover of the suspension-velocity filter [s]")
+    force_limit: Optional[float] = Field(None, gt=0, description="saturation of the command [N]")
+
+    @field_validator("defl_gain", "vel_gain")
+    @classmethod
+    def _nonzero(cls, v):
+        if v == 0.0:
+            raise ValueError("must be non-zero")
+        return v
+
+
+def _make_fl(p: FLParams) -> MamdaniFuzzy:
+    return MamdaniFuzzy(p.defl_gain, p.vel_gain, p.force_gain, input_width=p.input_width,
+                        output_width=p.output_width, n_grid=p.n_grid,
+                        rules=p.rules if p.rules is not None else RULE_TABLE)
+
+
+@register
+class FuzzyLogic(Controller):
+    """Mamdani FL on suspension deflection and velocity (seed ch. 2)."""
+
+    kind = "fl"
+    Params = FLParams
+    signal_names = ("susp_vel", "fl_force")
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.fl = _make_fl(params)
+        self.vel = RateEstimator(context.dt, params.tau_v)
+        self.f = 0.0
+
+    def reset(self):
+        self.vel.reset()
+        self.f = 0.0
+
+    def fl_force(self, obs) -> float:
+        v = self.vel(obs["susp_defl"], obs["body_acc"] - obs["wheel_acc"])
+        self.f = self.fl(obs["susp_defl"], v)
+        return self.f
+
+    def __call__(self, obs) -> float:
+        return _saturate(self.fl_force(obs), self.params.force_limit)
+
+    def signals(self):
+        return (self.vel.v, self.f)
+
+
+class _FLAFCParams(ParamsBase):
+    fl: FLParams = FLParams()
+    afc: AFCParams = AFCParams()
+
+
+@register
+class FLAFC(FuzzyLogic):
+    """FL outer loop plus AFC; M' constant (crude approximation) or by iterative learning."""
+
+    kind = "flafc"
+    Params = _FLAFCParams
+    signal_names = ("susp_vel", "fl_force", "mass_estimate", "afc_force", "ilc_error_rms")
+
+    def __init__(self, params, context):
+        Controller.__init__(self, params, context)
+        self.fl = _make_fl(params.fl)
+        self.vel = RateEstimator(context.dt, params.fl.tau_v)
+        self.afc = AFCElement(params.afc, context.nominal_sprung_mass, context.dt)
+        self.f = 0.0
+        self.f_afc = 0.0
+
+    def reset(self):
+        super().reset()
+        self.afc.reset()
+        self.f_afc = 0.0
+
+    def __call__(self, obs) -> float:
+        f = self.fl_force(obs)
+        self.f_afc = self.afc(obs["f_act"], obs["body_acc"], -obs["body_disp"], obs["t"])
+        return _saturate(_saturate(f + self.f_afc, self.params.fl.force_limit), self.params.afc.force_limit)
+
+    def signals(self):
+        hist = getattr(self.afc.estimator, "history", None)
+        return (self.vel.v, self.f, self.afc.mass, self.f_afc, hist[-1][1] if hist else 0.0)
+
+
+# -- af / af_afc (ch. 5) -------------------------------------------------------------
+
+_Rates = tuple[float, float, float]
+
+
+class AFParams(ParamsBase):
+    k_e: float = Field(15.0, gt=0, description="K_e: input gain of e = r - z_s [1/m]")
+    k_de: float = Field(3.0, gt=0, description="K_de: input gain of de = r' - z_s' [s/m]")
+    force_max: float = Field(2000.0, gt=0, description="output range +-force_max [N] (K_01; seed: 2000 N)")
+    n_mf: int = Field(3, ge=2, description="membership functions per input (3: N, Z, P)")
+    learning_rate: _Rates = Field((0.05, 0.0, 0.0), description="(alpha_ybar, alpha_xbar, alpha_sigma) [-]")
+    sigma_min: float = Field(0.05, gt=0, description="floor on the widths [normalised]")
+    learn: bool = Field(True, description="on-line learning on (False: a fixed TS table)")
+    reference: Literal["setpoint", "road"] = Field("setpoint", description="set value: constant, or a model of the road LVDT")
+    setpoint: float = Field(0.0, description="set value (offset over the road for reference = road) [m]")
+    ref_omega: float = Field(10.0, gt=0, description="reference model natural frequency (critically damped) [rad/s]")
+    tau_v: float = Field(0.02, gt=0, description="crossover of the body-velocity filter [s]")
+    force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
+
+
+class MassFuzzyParams(ParamsBase):
+    k_sa: float = Field(0.2, gt=0, description="K_sa: input gain of body_acc [s^2/m]")
+    k_sd: float = Field(25.0, gt=0, description="K_sd: input gain of susp_defl [1/m]")
+    mass_range: tuple[float, float] = Field((50.0, 450.0), description="output range of M' [kg] (see module doc)")
+    mass_init: Optional[float] = Field(None, gt=0, description="initial M' [kg] (default: top of the range)")
+    n_mf: int = Field(3, ge=2, description="membership functions per input")
+    learning_rate: _Rates = Field((0.05, 0.0, 0.0), description="AF2 (alpha_ybar, alpha_xbar, alpha_sigma) [-]")
+    k_scale: float = Field(20000.0, gt=0, description="prior std of the suspension stiffness k' (starts at 0) [N/m]")
+    b_scale: float = Field(2000.0, gt=0, description="prior std of the suspension damping b' (starts at 0) [N s/m]")
+    forgetting: float = Field(1.0, gt=0.9, le=1.0, description="RLS forgetting factor per control step [-]")
+    tau_v: float = Field(0.02, gt=0, description="crossover of the suspension-velocity filter [s]")
+    sigma_min: float = Field(0.05, gt=0, description="floor on the widths [normalised]")
+    learn: bool = Field(True, description="on-line learning on")
+
+    @field_validator("mass_range")
+    @classmethod
+    def _range(cls, v):
+        if not (0.0 <= v[0] < v[1]):
+            raise ValueError("mass_range must be (lo, hi) with 0 <= lo < hi [kg]")
+        return v
+
+
+def _pd_table(c: np.ndarray) -> np.ndarray:
+    return np.clip(c[:, 0] + c[:, 1], -1.0, 1.0)
+
+
+class AF1:
+    """The outer AF controller with its learning (component; see the module doc)."""
+
+    def __init__(self, p: AFParams, dt: float):
+        self.p = p
+        self.af = AdaptiveFuzzy((p.k_e, p.k_de), (-p.force_max, p.force_max), n_mf=p.n_mf,
+                                learning_rate=p.learning_rate, sigma_min=p.sigma_min,
+                                y_init=lambda c: p.force_max * _pd_table(c))
+        self.ref = RoadReference(p.reference, p.setpoint, p.ref_omega, dt)
+        self.vel = RateEstimator(dt, p.tau_v)
+        p0 = self.af.parameters()
+        self._xs0 = np.concatenate([p0["xbar"].ravel(), p0["sigma"].ravel()])
+        self.reset()
+
+    def reset(self):
+        self.af.reset()
+        self.ref.reset()
+        self.vel.reset()
+        self.x_prev = None
+        self.eps = 0.0
+        self.f = 0.0
+
+    def __call__(self, obs) -> float:
+        r, rd = self.ref(obs["road_disp"])
+        zs = obs["body_disp"]
+        e = r - zs
+        de = rd - self.vel(zs, obs["body_acc"])
+        self.eps = self.p.k_e * e + self.p.k_de * de
+        if self.p.learn and self.x_prev is not None:
+            self.af.update(self.x_prev, -self.eps)   # the force of step k-1 produced eps_k
+        x = (e, de)
+        self.x_prev = x
+        self.f = self.af.evaluate(x)
+        return self.f
+
+    def consequents(self) -> tuple[float, ...]:
+        af = self.af
+        return tuple((af.output_mid + af.output_gain * af.parameters()["ybar"]).tolist())
+
+    def xs_drift(self) -> float:
+        p = self.af.parameters()
+        xs = np.concatenate([p["xbar"].ravel(), p["sigma"].ravel()])
+        return float(np.sqrt(np.mean((xs - self._xs0) ** 2)))
+
+
+class RLS3:
+    """Recursive least squares for y = phi . theta with three parameters (plain floats).
+
+    theta0: initial estimate; p0: prior standard deviations (diagonal covariance);
+    lam: forgetting factor per sample (1 = none).
+    """
+
+    def __init__(self, theta0, p0, lam: float = 1.0):
+        self.theta0 = tuple(float(v) for v in theta0)
+        self.p0 = tuple(float(v) for v in p0)
+        self.lam = lam
+        self.reset()
+
+    def reset(self):
+        self.theta = list(self.theta0)
+        s = self.p0
+        self.P = [[s[0] ** 2, 0.0, 0.0], [0.0, s[1] ** 2, 0.0], [0.0, 0.0, s[2] ** 2]]
+
+    def update(self, phi, y) -> float:
+        """One step; returns the a-priori residual y - phi . theta."""
+        P, th = self.P, self.theta
+        rho = y - (phi[0] * th[0] + phi[1] * th[1] + phi[2] * th[2])
+        pp = [P[i][0] * phi[0] + P[i][1] * phi[1] + P[i][2] * phi[2] for i in range(3)]
+        den = self.lam + phi[0] * pp[0] + phi[1] * pp[1] + phi[2] * pp[2]
+        k = [v / den for v in pp]
+        for i in range(3):
+            th[i] += k[i] * rho
+        inv = 1.0 / self.lam
+        for i in range(3):
+            Pi = P[i]
+            for j in range(i, 3):
+                v = (Pi[j] - k[i] * pp[j]) * inv
+                Pi[j] = v
+                P[j][i] = v
+        return rho
+
+
+class AF2:
+    """The AFC mass estimator: AF2 trained towards the mass identified from Newton's law.
+
+    Identifier: RLS on  f_act = M a + k d + b v  (load cell, accelerometer, LVDT and its
+    rate), theta = (M, k, b) from (mass_init, 0, 0); the a-priori residual is the learning
+    signal.  AF2 (inputs body_acc, susp_defl) learns by Wang's supervised step (seed eqs.
+    6-8) towards the identified M, clipped to the output range.
+    """
+
+    def __init__(self, p: MassFuzzyParams, dt: float):
+        self.p = p
+        lo, hi = p.mass_range
+        init = p.mass_init if p.mass_init is not None else hi
+        if not lo <= init <= hi:
+            raise ValueError(f"af_afc: mass_init {init} kg outside mass_range {p.mass_range}")
+        self.lo, self.hi = lo, hi
+        self.af = AdaptiveFuzzy((p.k_sa, p.k_sd), (lo, hi), n_mf=p.n_mf, learning_rate=p.learning_rate,
+                                sigma_min=p.sigma_min, y_init=init)
+        self.rls = RLS3((init, 0.0, 0.0), (self.af.output_gain, p.k_scale, p.b_scale), p.forgetting)
+        self.vel = RateEstimator(dt, p.tau_v)
+        self.reset()
+
+    def reset(self):
+        self.af.reset()
+        self.rls.reset()
+        self.vel.reset()
+        self.mass = self.af.evaluate((0.0, 0.0))
+        self.residual = 0.0
+        self.target = self.rls.theta[0]
+
+    def __call__(self, obs) -> float:
+        a, d = obs["body_acc"], obs["susp_defl"]
+        v = self.vel(d, a - obs["wheel_acc"])
+        x = (a, d)
+        if self.p.learn:
+            self.residual = self.rls.update((a, d, v), obs["f_act"])
+            m = self.rls.theta[0]
+            self.target = self.lo if m < self.lo else self.hi if m > self.hi else m
+            self.af.learn(x, self.target)
+        self.mass = self.af.evaluate(x)
+        return self.mass
+
+    def consequents(self) -> tuple[float, ...]:
+        af = self.af
+        return tuple((af.output_mid + af.output_gain * af.parameters()["ybar"]).tolist())
+
+
+def _af_signal_names(prefix: str, n: int) -> tuple[str, ...]:
+    return tuple(f"{prefix}_y{i}" for i in range(n))
+
+
+@register
+class AdaptiveFuzzyControl(Controller):
+    """AF: Wang's adaptive TS fuzzy controller on e, de of the body LVDT (seed ch. 5)."""
+
+    kind = "af"
+    Params = AFParams
+    signal_names = ("af1_force", "af1_error", "af1_xs_drift", "set_value") + _af_signal_names("af1", 9)
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.af1 = AF1(params, context.dt)
+        if self.af1.af.n_rules != 9:
+            self.signal_names = self.signal_names[:4] + _af_signal_names("af1", self.af1.af.n_rules)
+
+    def reset(self):
+        self.af1.reset()
+
+    def __call__(self, obs) -> float:
+        return _saturate(self.af1(obs), self.params.force_limit)
+
+    def signals(self):
+        a = self.af1
+        return (a.f, a.eps, a.xs_drift() if any(self.params.learning_rate[1:]) else 0.0, a.ref.r) \
+            + a.consequents()
+
+
+class _AFAFCParams(ParamsBase):
+    af: AFParams = AFParams()
+    mass: MassFuzzyParams = MassFuzzyParams()
+    afc: AFCParams = AFCParams()   # h_gain, q_filter_tau, monitor, force_limit; the estimator is AF2
+
+
+class _AF2Mass:
+    """Adapter: lets AFCElement read M' from AF2 (its ``estimator`` slot)."""
+
+    def __init__(self, value: float):
+        self.mass = self.mass0 = value
+
+    def reset(self):
+        self.mass = self.mass0
+
+    def update(self, t: float, error: float) -> float:
+        return self.mass
+
+
+@register
+class AdaptiveFuzzyAFC(Controller):
+    """AF-AFC: AF1 outer loop + AFC with M' from AF2 (seed ch. 5 Fig. 5)."""
+
+    kind = "af_afc"
+    Params = _AFAFCParams
+    signal_names = ("af1_force", "af1_error", "af1_xs_drift", "set_value", "mass_estimate", "afc_force",
+                    "af2_residual", "af2_target", "af2_k", "af2_b") + _af_signal_names("af1", 9) + _af_signal_names("af2", 9)
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.af1 = AF1(params.af, context.dt)
+        self.af2 = AF2(params.mass, context.dt)
+        self.afc = AFCElement(params.afc.model_copy(update={"estimator": MassParams(method="constant")}),
+                              context.nominal_sprung_mass, context.dt)
+        self.afc.estimator = _AF2Mass(self.af2.mass)
+        self.afc.mass = self.af2.mass
+        n1, n2 = self.af1.af.n_rules, self.af2.af.n_rules
+        if (n1, n2) != (9, 9):
+            self.signal_names = self.signal_names[:10] + _af_signal_names("af1", n1) + _af_signal_names("af2", n2)
+        self.f_afc = 0.0
+
+    def reset(self):
+        self.af1.reset()
+        self.af2.reset()
+        self.afc.estimator = _AF2Mass(self.af2.mass)
+        self.afc.reset()
+        self.f_afc = 0.0
+
+    def __call__(self, obs) -> float:
+        f = self.af1(obs)
+        m = self.af2(obs)
+        self.afc.estimator.mass = m
+        self.afc.mass = m
+        self.f_afc = self.afc(obs["f_act"], obs["body_acc"], self.af1.eps, obs["t"])
+        return _saturate(_saturate(f + self.f_afc, self.params.af.force_limit), self.params.afc.force_limit)
+
+    def signals(self):
+        a = self.af1
+        return (a.f, a.eps, a.xs_drift() if any(self.params.af.learning_rate[1:]) else 0.0, a.ref.r,
+                self.af2.mass, self.f_afc, self.af2.residual, self.af2.target, self.af2.rls.theta[1],
+                self.af2.rls.theta[2]) + a.consequents() + self.af2.consequents()
