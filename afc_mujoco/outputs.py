@@ -14,6 +14,7 @@ Files in the output folder (default ``runs/<scenario name>/``):
 ``force_tracking.png`` desired vs actual strut force of every active run
 ``psd.png``, ``vibration.json`` suspension PSD and band RMS at the modes (input-shaping runs)
 ``mass_estimate.png`` the estimated mass of runs that learn it
+``learning.png``      learning signals and learned parameters of the intelligent runs
 ``recording.rrd``     the rerun recording with its default blueprint
 ``manifest.json``     versions, scenario hash, seed, wall time
 """
@@ -161,6 +162,10 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
         png = force_tracking_figure(result)
         if png is not None:
             put("force_tracking.png", png)
+        from .report_intelligent import signals_figure
+        png = signals_figure(result)
+        if png is not None:
+            put("learning.png", png)
         from .report_shaping import write_shaping_outputs
         written += write_shaping_outputs(result, out_dir)   # psd.png, vibration.json, mass_estimate.png
     if record and sc.output.record:

@@ -8,7 +8,10 @@ is a complementary filter (:class:`RateEstimator`) of an LVDT and accelerometers
 ``fl`` (ch. 2): F = FL(susp_defl, susp_vel), the 7x7 Mamdani controller with its input
 gains ``defl_gain`` [1/m], ``vel_gain`` [s/m] and output gain ``force_gain`` [N]; the
 suspension velocity is the LVDT difference blended with the integrated relative
-acceleration (body_acc - wheel_acc) at ``tau_v``.
+acceleration (body_acc - wheel_acc) at ``tau_v``.  The table's small-signal slope is ~1,
+so the defaults (0.15 /m, 1.2 s/m, 800 N: the ch. 2 scenario's) are a damper of ~960 N s/m
+saturating near 750 N with a trace of stiffness (~120 N/m); stiff gains (say 25 /m x
+2000 N = 50 kN/m) limit-cycle at ~40 Hz against the hydraulic force loop's lag.
 
 ``flafc`` (ch. 2): the same FL plus the AFC loop, F = FL + H (F_a' - M' a').  M' by the
 chapter's "crude approximation" (``afc.estimator.method = "constant"``) or by its
@@ -30,28 +33,46 @@ The set value r (``reference``): ``"setpoint"`` holds the body at a constant lev
 road *step* (a permanent change of level) that keeps the suspension compressed by the
 step for ever, so ``"road"`` makes r a critically damped second-order model of the road
 LVDT at ``ref_omega`` [rad/s]: the body is asked to follow the new level without
-overshoot.  eps -> 0 once the body has settled, so the consequents stop moving.
+overshoot.  eps -> 0 once the body has settled, so the consequents stop moving.  The
+consequent step is integral action on eps: on a pure mass (AF-AFC's plant) a large rate
+makes the loop oscillate, so the default is small (0.001) and the last 1 % of the
+learning is slow (ch5 scenario: |eps| ~1e-3 -> 1e-4 over 4 s).
 
-``af_afc`` (ch. 5): AF1 as above plus the AFC loop whose mass comes from AF2, a second
-adaptive TS system on (body_acc, susp_defl) scaled by ``k_sa`` [s^2/m], ``k_sd`` [1/m],
-output M' in ``mass_range`` [kg].  *What it learns on*: AFC's premise is that the
-disturbance Q = m a - F_a changes slowly next to the strut force, so with the right mass
-the estimate Q' = F_a' - M' a' barely changes over one control step.  The learning signal
-is that one-step change, r_k = dF_a' - M' da' (increments of load cell and accelerometer
-over a step, ``af2_residual`` [N]), minimised by normalised LMS:
-L2 = 1/2 r^2 / ((K_02 da)^2 + (K_02 a_min)^2), dL2/df = -K_02 r da / ((K_02 da)^2 +
-(K_02 a_min)^2) (K_02 the output half-range, the denominator held constant), updated
-only while the body acceleration changes by more than ``excitation`` m/s^2 in a step
-(no excitation, no information).  Both signals come from the load cell and the
-accelerometer, as the AFC law itself does.
+``af_afc`` (ch. 5): AF1 as above plus the AFC loop, F = AF1 + H LP(F_a' - M' a'), whose
+mass M' comes from AF2, a second adaptive TS system on (body_acc, susp_defl) scaled by
+``k_sa`` [s^2/m], ``k_sd`` [1/m], 3 x 3 rules, output in ``mass_range`` [kg], starting at
+its top (``mass_init``).  *What it learns on*: Newton's law of the body.  With the right
+mass the measured forces balance, f_act = M a + k d + b v, the disturbance Q = -(k d + b v)
+being the suspension's spring and damper (unknown to the controller: k', b' are learned
+along, from 0).  The learning signal is the a-priori force residual
+rho = f_act - M' a - k' d - b' v [N] (``af2_residual``): load cell, body accelerometer,
+suspension LVDT and its rate (the accelerometers' difference blended with the LVDT
+difference) -- all measured on the rig.  An RLS identifier (:class:`RLS3`, no
+forgetting by default) minimises sum rho^2 over (M', k', b'); AF2 is trained on-line by
+Wang's supervised step (seed eqs. 6-8, e = 1/2 (f - d)^2) towards the identified mass
+d = M'_RLS (``af2_target``), clipped to the range.  Gradient descent alone (NLMS) on rho
+stalls: consecutive samples are nearly parallel and the step transient is short (a
+0.5 s excitation left the mass at ~410 kg); the RLS settles within 2 % in 0.3 s
+(ch5 scenario: 450 -> 293 kg, k' 16.8 kN/m, b' 1.02 kN s/m against the rig's 290 kg,
+16 812 N/m, 1000 N s/m).  The estimate is exact when the suspension is linear; bump
+stops or friction bias it.  The AFC term is low-passed (``afc.q_filter_tau``, default
+60 ms): cancelling Q also at the 9 Hz wheel hop removes the damper's force on the wheel,
+which then rings on the tyre alone.
 
 Mass range: the seed prints 0-100 kg for AF2 but its own m_s is 290 kg.  The AFC loop
 makes the body respond to the outer force as a mass M' (its sampled recursion is
-u_k = (1 - M'/m_s) u_{k-1} + ...): M' well below m_s only slows the cancellation (a
-100 kg estimate leaves 2/3 of every disturbance to the outer loop for ~3 samples and
-scales the outer gains by m_s/M'), M' = m_s cancels dead-beat and M' > 2 m_s is unstable.
-The default range [50, 450] kg contains the nominal 290 kg with room for +-50 % payload
-changes and stays below the stability bound.
+u_k = (1 - M'/m_s) u_{k-1} + ...): M' below m_s scales the outer gains by m_s/M' and
+slows the cancellation, M' = m_s cancels dead-beat and M' > 2 m_s is unstable.  The
+identifier converges to the physical m_s, so the range must contain it: the default
+[50, 450] kg holds the nominal 290 kg with room for a +-50 % payload and stays below
+the 580 kg stability bound.
+
+The honest limit of both "X-AFC beats X" claims: with M' = m_s the AFC loop removes the
+passive spring and damper from the body at low frequency, so the outer controller alone
+(FL, AF) *is* the X-AFC scheme plus the passive suspension in parallel -- the stiffer
+follower of the road, with the smaller suspension deflection.  X-AFC wins body
+acceleration, body displacement and tyre deflection, not suspension deflection
+(tests/test_fuzzy_control.py, strict xfails with the measured numbers).
 
 Signals (timeseries columns): see each class's ``signal_names``; parameters of the
 adaptive systems are the physical consequents ``af1_y0..8`` [N] and ``af2_y0..8`` [kg]
@@ -128,9 +149,9 @@ def _saturate(f: float, limit: float | None) -> float:
 # -- fl / flafc (ch. 2) --------------------------------------------------------------
 
 class FLParams(ParamsBase):
-    defl_gain: float = Field(25.0, description="input gain of susp_defl [1/m] (sign flips mirror the table)")
-    vel_gain: float = Field(2.0, description="input gain of the suspension velocity [s/m]")
-    force_gain: float = Field(2000.0, gt=0, description="output gain of the universe [-1, 1] [N]")
+    defl_gain: float = Field(0.15, description="input gain of susp_defl [1/m] (sign flips mirror the table)")
+    vel_gain: float = Field(1.2, description="input gain of the suspension velocity [s/m]")
+    force_gain: float = Field(800.0, gt=0, description="output gain of the universe [-1, 1] [N]")
     input_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the input sets [normalised]")
     output_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the output sets [normalised]")
     n_grid: int = Field(101, ge=11, description="COG grid points (odd)")
@@ -193,7 +214,7 @@ class FLAFC(FuzzyLogic):
 
     kind = "flafc"
     Params = _FLAFCParams
-    signal_names = ("susp_vel", "fl_force", "mass_estimate", "afc_force", "ilc_error_rms")
+    signal_names = ("susp_vel", "fl_force", "mass_estimate", "afc_force", "afc_gain", "ilc_error_rms")
 
     def __init__(self, params, context):
         Controller.__init__(self, params, context)
@@ -215,7 +236,7 @@ class FLAFC(FuzzyLogic):
 
     def signals(self):
         hist = getattr(self.afc.estimator, "history", None)
-        return (self.vel.v, self.f, self.afc.mass, self.f_afc, hist[-1][1] if hist else 0.0)
+        return (self.vel.v, self.f, self.afc.mass, self.f_afc, self.afc.gain, hist[-1][1] if hist else 0.0)
 
 
 # -- af / af_afc (ch. 5) -------------------------------------------------------------
@@ -224,16 +245,17 @@ _Rates = tuple[float, float, float]
 
 
 class AFParams(ParamsBase):
-    k_e: float = Field(15.0, gt=0, description="K_e: input gain of e = r - z_s [1/m]")
-    k_de: float = Field(3.0, gt=0, description="K_de: input gain of de = r' - z_s' [s/m]")
+    k_e: float = Field(2.5, gt=0, description="K_e: input gain of e = r - z_s [1/m]")
+    k_de: float = Field(4.4, gt=0, description="K_de: input gain of de = r' - z_s' [s/m]")
     force_max: float = Field(2000.0, gt=0, description="output range +-force_max [N] (K_01; seed: 2000 N)")
     n_mf: int = Field(3, ge=2, description="membership functions per input (3: N, Z, P)")
-    learning_rate: _Rates = Field((0.05, 0.0, 0.0), description="(alpha_ybar, alpha_xbar, alpha_sigma) [-]")
+    learning_rate: _Rates = Field((0.001, 0.0, 0.0), description="(alpha_ybar, alpha_xbar, alpha_sigma) [-]")
     sigma_min: float = Field(0.05, gt=0, description="floor on the widths [normalised]")
     learn: bool = Field(True, description="on-line learning on (False: a fixed TS table)")
-    reference: Literal["setpoint", "road"] = Field("setpoint", description="set value: constant, or a model of the road LVDT")
+    reference: Literal["setpoint", "road"] = Field(
+        "road", description="set value: constant, or a critically damped model of the road LVDT")
     setpoint: float = Field(0.0, description="set value (offset over the road for reference = road) [m]")
-    ref_omega: float = Field(10.0, gt=0, description="reference model natural frequency (critically damped) [rad/s]")
+    ref_omega: float = Field(14.0, gt=0, description="reference model natural frequency (critically damped) [rad/s]")
     tau_v: float = Field(0.02, gt=0, description="crossover of the body-velocity filter [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
 
@@ -244,7 +266,7 @@ class MassFuzzyParams(ParamsBase):
     mass_range: tuple[float, float] = Field((50.0, 450.0), description="output range of M' [kg] (see module doc)")
     mass_init: Optional[float] = Field(None, gt=0, description="initial M' [kg] (default: top of the range)")
     n_mf: int = Field(3, ge=2, description="membership functions per input")
-    learning_rate: _Rates = Field((0.05, 0.0, 0.0), description="AF2 (alpha_ybar, alpha_xbar, alpha_sigma) [-]")
+    learning_rate: _Rates = Field((0.1, 0.0, 0.0), description="AF2 (alpha_ybar, alpha_xbar, alpha_sigma) [-]")
     k_scale: float = Field(20000.0, gt=0, description="prior std of the suspension stiffness k' (starts at 0) [N/m]")
     b_scale: float = Field(2000.0, gt=0, description="prior std of the suspension damping b' (starts at 0) [N s/m]")
     forgetting: float = Field(1.0, gt=0.9, le=1.0, description="RLS forgetting factor per control step [-]")
@@ -283,13 +305,13 @@ class AF1:
         self.ref.reset()
         self.vel.reset()
         self.x_prev = None
-        self.eps = 0.0
+        self.e = self.eps = 0.0
         self.f = 0.0
 
     def __call__(self, obs) -> float:
         r, rd = self.ref(obs["road_disp"])
         zs = obs["body_disp"]
-        e = r - zs
+        self.e = e = r - zs
         de = rd - self.vel(zs, obs["body_acc"])
         self.eps = self.p.k_e * e + self.p.k_de * de
         if self.p.learn and self.x_prev is not None:
@@ -426,20 +448,8 @@ class AdaptiveFuzzyControl(Controller):
 class _AFAFCParams(ParamsBase):
     af: AFParams = AFParams()
     mass: MassFuzzyParams = MassFuzzyParams()
-    afc: AFCParams = AFCParams()   # h_gain, q_filter_tau, monitor, force_limit; the estimator is AF2
-
-
-class _AF2Mass:
-    """Adapter: lets AFCElement read M' from AF2 (its ``estimator`` slot)."""
-
-    def __init__(self, value: float):
-        self.mass = self.mass0 = value
-
-    def reset(self):
-        self.mass = self.mass0
-
-    def update(self, t: float, error: float) -> float:
-        return self.mass
+    # h_gain, q_filter_tau, monitor, force_limit (the estimator is AF2); Q' low-passed below the wheel hop
+    afc: AFCParams = AFCParams(q_filter_tau=0.06)
 
 
 @register
@@ -448,39 +458,36 @@ class AdaptiveFuzzyAFC(Controller):
 
     kind = "af_afc"
     Params = _AFAFCParams
-    signal_names = ("af1_force", "af1_error", "af1_xs_drift", "set_value", "mass_estimate", "afc_force",
-                    "af2_residual", "af2_target", "af2_k", "af2_b") + _af_signal_names("af1", 9) + _af_signal_names("af2", 9)
+    signal_names = (("af1_force", "af1_error", "af1_xs_drift", "set_value", "mass_estimate", "afc_force",
+                     "afc_gain", "af2_residual", "af2_target", "af2_k", "af2_b")
+                    + _af_signal_names("af1", 9) + _af_signal_names("af2", 9))
 
     def __init__(self, params, context):
         super().__init__(params, context)
         self.af1 = AF1(params.af, context.dt)
         self.af2 = AF2(params.mass, context.dt)
+        # M' is passed in from AF2 every step; the element's own estimator stays idle.
         self.afc = AFCElement(params.afc.model_copy(update={"estimator": MassParams(method="constant")}),
                               context.nominal_sprung_mass, context.dt)
-        self.afc.estimator = _AF2Mass(self.af2.mass)
-        self.afc.mass = self.af2.mass
         n1, n2 = self.af1.af.n_rules, self.af2.af.n_rules
         if (n1, n2) != (9, 9):
-            self.signal_names = self.signal_names[:10] + _af_signal_names("af1", n1) + _af_signal_names("af2", n2)
+            self.signal_names = self.signal_names[:11] + _af_signal_names("af1", n1) + _af_signal_names("af2", n2)
         self.f_afc = 0.0
 
     def reset(self):
         self.af1.reset()
         self.af2.reset()
-        self.afc.estimator = _AF2Mass(self.af2.mass)
         self.afc.reset()
         self.f_afc = 0.0
 
     def __call__(self, obs) -> float:
         f = self.af1(obs)
         m = self.af2(obs)
-        self.afc.estimator.mass = m
-        self.afc.mass = m
-        self.f_afc = self.afc(obs["f_act"], obs["body_acc"], self.af1.eps, obs["t"])
+        self.f_afc = self.afc(obs["f_act"], obs["body_acc"], self.af1.e, obs["t"], mass=m)
         return _saturate(_saturate(f + self.f_afc, self.params.af.force_limit), self.params.afc.force_limit)
 
     def signals(self):
         a = self.af1
         return (a.f, a.eps, a.xs_drift() if any(self.params.af.learning_rate[1:]) else 0.0, a.ref.r,
-                self.af2.mass, self.f_afc, self.af2.residual, self.af2.target, self.af2.rls.theta[1],
-                self.af2.rls.theta[2]) + a.consequents() + self.af2.consequents()
+                self.af2.mass, self.f_afc, self.afc.gain, self.af2.residual, self.af2.target,
+                self.af2.rls.theta[1], self.af2.rls.theta[2]) + a.consequents() + self.af2.consequents()

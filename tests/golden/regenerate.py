@@ -35,6 +35,9 @@ CASES = {
     "seed/ch6_fig5_bang_bang_8cm_hydraulic.toml": ["duration=3"],
     "seed/ch7_sanafc_fig11_sine_1p5hz_3p5cm_pneumatic.toml": ["duration=3"],
     "seed/ch7_sanafc_fig12_sine_0p8hz_1p25cm_pneumatic.toml": ["duration=3"],
+    "seed/ch2_bump_4cm_flafc_hydraulic.toml": ["duration=3"],
+    "seed/ch2_bump_4cm_flafc_ideal.toml": ["duration=3"],
+    "seed/ch5_step_6cm_af_afc_hydraulic.toml": ["duration=3"],
 }
 
 
