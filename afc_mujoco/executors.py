@@ -16,7 +16,9 @@
                        afc-mujoco installed and the scenario files at the same
                        paths)
 ``dask-local[:N]``     a Dask ``LocalCluster`` of N single-threaded worker
-                       processes on the loopback interface (no dashboard)
+                       processes on the loopback interface (no dashboard), its
+                       housekeeping slowed for a few long CPU-bound tasks
+                       (:data:`DASK_LOCAL_CONFIG`)
 =====================  ===========================================================
 
 MuJoCo callbacks are process-global, so a process runs one simulation at a
@@ -24,10 +26,12 @@ time: parallelism is by processes only.  (A Dask worker started with several
 threads still runs one case at a time -- :func:`afc_mujoco.sweep.run_case`
 holds a per-process lock -- so extra threads only idle; a warning says so.)
 
-Every executor here has two extra attributes the sweep driver reads:
-``max_pending`` (how many cases to keep submitted at once: enough to keep the
-workers busy, few enough that Ctrl-C and the progress bar stay responsive) and
-``describe`` (a line for manifest.json).
+Every executor here has extra attributes the sweep driver reads:
+``max_pending`` (how many tasks to keep submitted at once: enough to keep the
+workers busy, few enough that Ctrl-C and the progress bar stay responsive),
+``workers``, ``max_chunk`` (how many cases one task may carry: 1, except on
+Dask, whose scheduler spends ~2-6 ms of CPU per task) and ``describe`` (a
+line for manifest.json).
 """
 
 from __future__ import annotations
@@ -40,10 +44,24 @@ import re
 import sys
 
 __all__ = ["make_executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "ExecutorError",
-           "default_workers", "worker_init", "EXECUTOR_HELP"]
+           "default_workers", "worker_init", "EXECUTOR_HELP", "DASK_LOCAL_CONFIG"]
 
 EXECUTOR_HELP = ("where the cases run: serial | process[:N] (default: all cores) | "
                  "dask://host:port | dask-local[:N]")
+
+
+#: Dask settings of the clusters made here.  Cases are few and long (0.1-10 s
+#: each), so Dask's housekeeping -- the 20 ms event-loop tick, the 10 ms
+#: statistical profiler, the 500 ms system monitor, the nanny's 100 ms memory
+#: check -- costs more than it gives: measured on 2 cores, it took 3.5 % of a
+#: core in the parent (scheduler, nannies) and 2.7 % in each idle worker;
+#: with these, 0.7 % and 0.3 %.
+DASK_LOCAL_CONFIG = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.worker.profile.enabled": False,
+}
 
 
 class ExecutorError(ValueError):
@@ -69,6 +87,8 @@ class SerialExecutor(cf.Executor):
     """Runs each submitted call at once in this process; returns a finished future."""
 
     max_pending = 1
+    workers = 1
+    max_chunk = 1
     describe = "serial"
 
     def submit(self, fn, /, *args, **kwargs):
@@ -90,6 +110,7 @@ class ProcessExecutor(cf.ProcessPoolExecutor):
         super().__init__(max_workers=workers, mp_context=multiprocessing.get_context(start_method),
                          initializer=worker_init)
         self.workers = workers
+        self.max_chunk = 1          # a process pool's per-task cost is ~0.1 ms
         self.max_pending = 2 * workers
         self.describe = f"process:{workers} ({start_method})"
 
@@ -110,6 +131,8 @@ class DaskExecutor(cf.Executor):
             print(f"warning: {label}: workers with more than one thread run one case at a time per "
                   "process (MuJoCo callbacks are process-global); start them with --nthreads 1 "
                   "--nworkers N", file=sys.stderr)
+        self.workers = max(1, len(threads))
+        self.max_chunk = 8
         self.max_pending = max(8, 4 * len(threads))
         self.describe = f"{label} ({len(threads)} workers, {sum(threads)} threads)"
 
@@ -139,26 +162,27 @@ def _dask():
 
 def _dask_local(workers: int) -> DaskExecutor:
     distributed = _dask()
+    import dask
     # The cluster's scheduler and nannies live in this process: keep their INFO
     # lines off stderr (a root handler, e.g. absl's, would print them) while it runs.
     log = logging.getLogger("distributed")
     level = log.level
     log.setLevel(logging.WARNING)
+    cluster = None
     try:
-        # Loopback only, no dashboard, and no fixed port (its health server
-        # would default to 8787): two sweeps or test runs never collide.
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None,
-                                           scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                                           worker_dashboard_address=None, silence_logs=logging.ERROR)
-    except BaseException:
-        log.setLevel(level)
-        raise
-    try:
-        client = distributed.Client(cluster)
+        # Read when the scheduler, nannies (which hand it to their workers) and
+        # client are made.  Loopback only, no dashboard, and no fixed port (its
+        # health server would default to 8787): two sweeps or test runs never collide.
+        with dask.config.set(DASK_LOCAL_CONFIG):
+            cluster = distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=None, worker_dashboard_address=None, silence_logs=logging.ERROR,
+                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+            client = distributed.Client(cluster)
         return DaskExecutor(client, cluster, label=f"dask-local:{workers}", restore_log_level=level)
     except BaseException:
-        cluster.close()
+        if cluster is not None:
+            cluster.close()
         log.setLevel(level)
         raise
 

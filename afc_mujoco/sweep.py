@@ -90,7 +90,7 @@ import time
 import tomllib
 import zlib
 from concurrent import futures as cf
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -102,7 +102,7 @@ from . import assets
 from .metrics import METRIC_KEYS, TABLE_METRICS
 from .scenario import ScenarioError, apply_overrides, parse_scenario
 
-__all__ = ["SweepFile", "Sweep", "Case", "CaseResult", "SweepResult", "load_sweep", "run_case",
+__all__ = ["SweepFile", "Sweep", "Case", "CaseResult", "SweepResult", "load_sweep", "run_case", "run_cases",
            "run_sweep", "results_table", "write_sweep_outputs", "shipped_sweeps", "add_cli",
            "cli_main", "HEADLINE_METRICS"]
 
@@ -506,8 +506,9 @@ class CaseResult:
     seed: int
     runs: list[RunRecord]
     error: str | None = None
-    wall_time: float = 0.0
-    worker: str = ""
+    wall_time: float = 0.0            # [s] in the worker
+    worker: str = ""                  # host:pid
+    cpu_time: float = 0.0             # [s] CPU of the worker process (all its threads) during the case
 
 
 @dataclass(frozen=True)
@@ -529,13 +530,14 @@ def run_case(task: CaseTask) -> CaseResult:
     failure is recorded and the next run goes on)."""
     os.environ.setdefault("MUJOCO_GL", "disable")
     from .simulation import simulate_run
-    t0 = time.perf_counter()
     worker = f"{platform.node()}:{os.getpid()}"
     with _SIM_LOCK:
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             sc = parse_scenario(task.raw, source=task.source, base_dir=Path(task.base_dir))
         except ScenarioError as exc:
-            return CaseResult(task.index, task.seed, [], _one_line(exc), time.perf_counter() - t0, worker)
+            return CaseResult(task.index, task.seed, [], _one_line(exc), time.perf_counter() - t0, worker,
+                              time.process_time() - c0)
         runs = []
         for i, cfg in enumerate(sc.controllers):
             name = cfg.name or cfg.kind
@@ -544,7 +546,21 @@ def run_case(task: CaseTask) -> CaseResult:
                 runs.append(RunRecord(name, cfg.kind, {k: None if v is None else float(v) for k, v in m.items()}))
             except Exception as exc:  # a diverging run, or anything else: record, go on
                 runs.append(RunRecord(name, cfg.kind, None, _one_line(exc)))
-    return CaseResult(task.index, sc.seed, runs, None, time.perf_counter() - t0, worker)
+        return CaseResult(task.index, sc.seed, runs, None, time.perf_counter() - t0, worker, time.process_time() - c0)
+
+
+def run_cases(tasks: list[CaseTask]) -> list[CaseResult]:
+    """Worker: several cases in one task (fewer round trips through a scheduler)."""
+    return [run_case(t) for t in tasks]
+
+
+def _chunks(cases: list[Case], ex) -> list[list[Case]]:
+    """Consecutive cases grouped per task: up to the executor's ``max_chunk``
+    (Dask: its per-task cost is ms of CPU in the scheduler), yet >= 8 tasks per
+    worker so the load stays balanced."""
+    workers = max(1, int(getattr(ex, "workers", 1)))
+    size = max(1, min(int(getattr(ex, "max_chunk", 1)), len(cases) // (8 * workers)))
+    return [cases[i:i + size] for i in range(0, len(cases), size)]
 
 
 @dataclass
@@ -573,7 +589,7 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
     bar = tqdm(total=len(sweep.cases), initial=len(done), desc=sweep.spec.name, unit="case",
                file=sys.stderr, disable=not progress, dynamic_ncols=True)
     window = max(1, int(getattr(ex, "max_pending", 2 * (os.cpu_count() or 1))))
-    pending: dict[cf.Future, Case] = {}
+    pending: dict[cf.Future, list[Case]] = {}
     failed = [len(done)]   # cases with a failed run (the invalid ones so far)
 
     def record(r: CaseResult):
@@ -585,21 +601,24 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
     def collect():
         finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
         for f in finished:
-            c = pending.pop(f)
+            chunk = pending.pop(f)
             try:
-                r = f.result()
+                results = f.result()
             except Exception as exc:  # the worker itself failed (died, could not unpickle...)
-                r = CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}")
-            record(r)
+                results = [CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}") for c in chunk]
+            for r in results:
+                record(r)
 
     try:
-        for c in todo:
+        for chunk in _chunks(todo, ex):
             while len(pending) >= window:
                 collect()
+            tasks = [CaseTask(c.index, c.seed, c.raw, f"{sweep.source} case {c.index}", base_dir) for c in chunk]
             try:
-                pending[ex.submit(run_case, CaseTask(c.index, c.seed, c.raw, f"{sweep.source} case {c.index}", base_dir))] = c
+                pending[ex.submit(run_cases, tasks)] = chunk
             except Exception as exc:  # e.g. a broken pool
-                record(CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}"))
+                for c in chunk:
+                    record(CaseResult(c.index, c.seed, [], f"worker failed: {_one_line(exc)}"))
         while pending:
             collect()
     except BaseException:
@@ -823,8 +842,8 @@ def manifest(result: SweepResult, files: list[str]) -> dict:
             "executor": result.executor, "wall_time_s": round(result.wall_time, 4),
             "n_cases": len(sw.cases), "versions": v, "platform": platform.platform(), "argv": sys.argv,
             "files": files, "validated_sweep": sw.spec.model_dump(mode="json"),
-            "cases": [{"case": c.index, "seed": c.seed, "wall_time_s": round(c.wall_time, 4), "worker": c.worker}
-                      for c in result.cases]}
+            "cases": [{"case": c.index, "seed": c.seed, "wall_time_s": round(c.wall_time, 4),
+                       "cpu_time_s": round(c.cpu_time, 4), "worker": c.worker} for c in result.cases]}
 
 
 def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
