@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["mjcf_dir", "scenarios_dir", "data_dir", "resolve_mjcf", "shipped_scenarios"]
+__all__ = ["mjcf_dir", "scenarios_dir", "data_dir", "resolve_mjcf", "resolve_named", "shipped_scenarios",
+           "shipped_studies"]
 
 _REPO = Path(__file__).resolve().parent.parent
 
@@ -51,6 +52,21 @@ def resolve_mjcf(name: str | Path, relative_to: Path | None = None) -> Path:
 #: Folders of scenarios/ that hold study files (sweeps, identification,
 #: optimisation) rather than scenarios.
 STUDY_FOLDERS = ("sweeps", "studies")
+
+
+def resolve_named(name: str | Path, *folders: str) -> Path:
+    """A file as given, else a shipped one by name: ``scenarios/<folder>/<name>``
+    or ``<name>.toml`` for each folder ("" = scenarios/ itself); else ``name``
+    unchanged (the caller reports it as not found)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    for folder in folders:
+        root = scenarios_dir() / folder if folder else scenarios_dir()
+        for cand in (root / p, root / f"{p}.toml"):
+            if cand.is_file():
+                return cand
+    return p
 
 
 def shipped_scenarios() -> list[Path]:

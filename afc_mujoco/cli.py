@@ -54,14 +54,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _resolve_scenario(name: str) -> Path:
-    p = Path(name)
-    if p.is_file():
-        return p
     from . import assets
-    for cand in (assets.scenarios_dir() / name, assets.scenarios_dir() / f"{name}.toml"):
-        if cand.is_file():
-            return cand
-    return p
+    return assets.resolve_named(name, "")
 
 
 def _print_table(result) -> None:

@@ -63,7 +63,6 @@ import math
 import platform
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Literal, Optional
@@ -73,6 +72,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, 
                       model_validator)
 
 from .intelligent import MLP, BackProp, Normaliser, batch_loss, minimise
+from . import assets as _assets
+from .tomlio import read_toml
 from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, scenario_hash
 
 __all__ = ["IdentifyStudy", "load_identify_study", "RoadData", "record_dataset", "lagged", "Dataset",
@@ -227,17 +228,6 @@ def _format(exc: ValidationError, source: str) -> list[str]:
     return out
 
 
-def _read_toml(path: Path) -> dict:
-    if not path.is_file():
-        raise ScenarioError([f"{path}: file not found"])
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
-
 
 def load_identify_study(path: str | Path, overrides: list[str] | None = None) -> IdentifyStudy:
     """Read and validate a study file and the scenario of each road.
@@ -247,7 +237,7 @@ def load_identify_study(path: str | Path, overrides: list[str] | None = None) ->
     and the key.
     """
     path = Path(path)
-    raw = _read_toml(path)
+    raw = read_toml(path)
     if overrides:
         raw = apply_overrides(raw, overrides, source=f"{path} (--set)")
     try:
@@ -883,21 +873,10 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _resolve(name: Path) -> Path:
-    """A path as given, else a shipped study by name (scenarios/studies/<name>[.toml])."""
-    if name.is_file():
-        return name
-    from . import assets
-    root = assets.scenarios_dir() / "studies"
-    for cand in (root / name, root / f"{name}.toml"):
-        if cand.is_file():
-            return cand
-    return name
-
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco identify``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
-    study = load_identify_study(_resolve(args.study), args.overrides)
+    study = load_identify_study(_assets.resolve_named(args.study, "studies"), args.overrides)
     log = (lambda s: None) if getattr(args, "quiet", False) else (lambda s: print(s, file=sys.stderr, flush=True))
     res = run_identify(study, log)
     out = args.out if args.out is not None else Path("runs") / study.name

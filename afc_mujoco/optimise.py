@@ -50,7 +50,6 @@ import json
 import math
 import os
 import platform
-import re
 import sys
 import time
 import tomllib
@@ -63,6 +62,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, ValidationErr
                       field_validator, model_validator)
 
 from .metrics import METRIC_KEYS
+from . import assets as _assets
+from .tomlio import read_toml, toml_key, toml_value
 from .scenario import ScenarioError, apply_overrides, parse_scenario
 
 __all__ = ["OptimiseStudy", "Variable", "ChoiceConfig", "load_optimise_study", "LoadedStudy", "EvalJob",
@@ -165,37 +166,7 @@ def _format(exc: ValidationError, source: str) -> list[str]:
     return out
 
 
-def _read_toml(path: Path) -> dict:
-    if not path.is_file():
-        raise ScenarioError([f"{path}: file not found"])
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
 
-
-def _toml_value(v) -> str:
-    """Exact TOML text of a value (floats by repr: they round-trip bit for bit)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise ValueError(f"not a TOML value: {v!r}")
-
-
-def _key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k, ensure_ascii=False)
 
 
 def toml_document(doc: dict, header: str = "") -> str:
@@ -203,22 +174,22 @@ def toml_document(doc: dict, header: str = "") -> str:
     entries' nested tables are inline).  ``tomllib.loads`` gives ``doc`` back exactly."""
     lines = [("# " + h if h else "#") for h in header.splitlines()] if header else []
     scal = {k: v for k, v in doc.items() if not isinstance(v, dict) and not _is_table_array(v)}
-    lines += [f"{_key(k)} = {_toml_value(v)}" for k, v in scal.items()]
+    lines += [f"{toml_key(k)} = {toml_value(v)}" for k, v in scal.items()]
 
     def table(prefix: str, d: dict):
         inner = {k: v for k, v in d.items() if not isinstance(v, dict)}
-        lines.extend(["", f"[{prefix}]"] + [f"{_key(k)} = {_toml_value(v)}" for k, v in inner.items()])
+        lines.extend(["", f"[{prefix}]"] + [f"{toml_key(k)} = {toml_value(v)}" for k, v in inner.items()])
         for k, v in d.items():
             if isinstance(v, dict):
-                table(f"{prefix}.{_key(k)}", v)
+                table(f"{prefix}.{toml_key(k)}", v)
 
     for k, v in doc.items():
         if isinstance(v, dict):
-            table(_key(k), v)
+            table(toml_key(k), v)
     for k, v in doc.items():
         if _is_table_array(v):
             for entry in v:
-                lines += ["", f"[[{_key(k)}]]"] + [f"{_key(a)} = {_toml_value(b)}" for a, b in entry.items()]
+                lines += ["", f"[[{toml_key(k)}]]"] + [f"{toml_key(a)} = {toml_value(b)}" for a, b in entry.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -244,7 +215,7 @@ class LoadedStudy:
         return [v.key for v in self.spec.variables]
 
     def overrides(self, x) -> list[str]:
-        return [f"controllers.{self.run_name}.{v.key}={_toml_value(float(xi))}"
+        return [f"controllers.{self.run_name}.{v.key}={toml_value(float(xi))}"
                 for v, xi in zip(self.spec.variables, x)]
 
     def job(self, x) -> "EvalJob":
@@ -263,7 +234,7 @@ def load_optimise_study(path: str | Path, overrides: list[str] | None = None) ->
     Raises ScenarioError naming the file and the key.
     """
     path = Path(path)
-    raw = _read_toml(path)
+    raw = read_toml(path)
     if overrides:
         raw = apply_overrides(raw, overrides, source=f"{path} (--set)")
     try:
@@ -273,8 +244,8 @@ def load_optimise_study(path: str | Path, overrides: list[str] | None = None) ->
     sc_path = path.parent / spec.scenario
     if not sc_path.is_file():
         raise ScenarioError([f"{path}: scenario: file not found: {sc_path}"])
-    base = _read_toml(sc_path)
-    extra = list(spec.overrides) + ([f"duration={_toml_value(float(spec.duration))}"] if spec.duration else [])
+    base = read_toml(sc_path)
+    extra = list(spec.overrides) + ([f"duration={toml_value(float(spec.duration))}"] if spec.duration else [])
     if extra:
         try:
             base = apply_overrides(base, extra, source=f"{path}: overrides")
@@ -297,7 +268,7 @@ def load_optimise_study(path: str | Path, overrides: list[str] | None = None) ->
     for i, v in enumerate(spec.variables):
         for value in (v.low, 0.5 * (v.low + v.high), v.high):
             try:
-                parse_scenario(apply_overrides(run_raw, [f"controllers.{run_name}.{v.key}={_toml_value(value)}"],
+                parse_scenario(apply_overrides(run_raw, [f"controllers.{run_name}.{v.key}={toml_value(value)}"],
                                                source=f"{path}: variables.{i}"),
                                source=f"{path}: variables.{i} ({v.key} = {value:g})", base_dir=base_dir)
             except ScenarioError as exc:
@@ -722,23 +693,12 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _resolve(name: Path) -> Path:
-    """A path as given, else a shipped study by name (scenarios/studies/<name>[.toml])."""
-    if name.is_file():
-        return name
-    from . import assets
-    root = assets.scenarios_dir() / "studies"
-    for cand in (root / name, root / f"{name}.toml"):
-        if cand.is_file():
-            return cand
-    return name
-
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco optimise``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     if args.workers < 1:
         raise ScenarioError([f"--workers: must be >= 1, got {args.workers}"])
-    st = load_optimise_study(_resolve(args.study), args.overrides)
+    st = load_optimise_study(_assets.resolve_named(args.study, "studies"), args.overrides)
     log = (lambda s: None) if getattr(args, "quiet", False) else (lambda s: print(s, file=sys.stderr, flush=True))
     res = run_optimise(st, args.workers, log)
     out = args.out if args.out is not None else Path("runs") / st.spec.name

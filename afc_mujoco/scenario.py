@@ -406,16 +406,9 @@ def make_scenario_road(sc: Scenario):
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Read, override and validate a scenario file.  Raises :class:`ScenarioError`."""
+    from .tomlio import read_toml
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError([f"{path}: file not found"])
-    try:
-        with path.open("rb") as f:
-            raw = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
+    raw = read_toml(path)
     if overrides:
         raw = apply_overrides(raw, overrides, source=f"{path} (--set)")
     return parse_scenario(raw, source=str(path), base_dir=path.parent.resolve())

@@ -18,7 +18,6 @@ state at t_k and the command applied from t_k.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 

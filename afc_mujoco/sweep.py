@@ -87,7 +87,6 @@ import platform
 import sys
 import threading
 import time
-import tomllib
 import zlib
 from concurrent import futures as cf
 from dataclasses import dataclass
@@ -100,6 +99,8 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, Validati
 
 from . import assets
 from .metrics import METRIC_KEYS, TABLE_METRICS
+from . import assets as _assets
+from .tomlio import read_toml, toml_value
 from .scenario import ScenarioError, apply_overrides, parse_scenario
 
 __all__ = ["SweepFile", "Sweep", "Case", "CaseResult", "SweepResult", "load_sweep", "run_case", "run_cases",
@@ -338,22 +339,6 @@ class Sweep:
         return self.spec.plot.x or self.keys[0]
 
 
-def _toml_value(v) -> str:
-    """Exact TOML text of a value (floats by repr: they round-trip bit for bit)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise ValueError(f"not a TOML value: {v!r}")
-
 
 def case_seed(root: int, index: int) -> int:
     """The seed of case (or sample) ``index`` under root seed ``root``."""
@@ -384,7 +369,7 @@ def expand_cases(spec: SweepFile) -> list[Case]:
             values = dict(zip(spec.grid, point))
             values.update({k: samples[k][s] for k in samples})
             seed = case_seed(spec.seed, s if spec.seed_by == "sample" else i)
-            cases.append(Case(i, seed, values, [f"{k}={_toml_value(v)}" for k, v in values.items()]))
+            cases.append(Case(i, seed, values, [f"{k}={toml_value(v)}" for k, v in values.items()]))
     return cases
 
 
@@ -402,17 +387,6 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
-def _read_toml(path: Path) -> dict:
-    if not path.is_file():
-        raise ScenarioError([f"{path}: file not found"])
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
-
 
 def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases: bool = False) -> Sweep:
     """Read and validate a sweep file and its base scenario; build every case.
@@ -426,7 +400,7 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases
     """
     path = Path(path)
     src = str(path)
-    raw = _read_toml(path)
+    raw = read_toml(path)
     try:
         spec = SweepFile.model_validate(raw)
     except ValidationError as exc:
@@ -445,7 +419,7 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases
     if not scen.is_file():
         raise ScenarioError([f"{src}: scenario: file not found: {scen}"])
     base_dir = scen.parent.resolve()
-    base = apply_overrides(_read_toml(scen), sets, source=f"{src}: set")
+    base = apply_overrides(read_toml(scen), sets, source=f"{src}: set")
     if spec.runs is not None:
         all_names = [c.get("name") or c.get("kind") for c in base.get("controllers", []) if isinstance(c, dict)]
         missing = [r for r in spec.runs if r not in all_names]
@@ -459,7 +433,7 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases
     first = cases[0]
     for k in spec.keys():   # a key the scenario has not is the sweep file's error, not a case's
         try:
-            parse_scenario(_case_raw(base, Case(0, 0, {}, [f"{k}={_toml_value(first.values[k])}"]), spec.runs, src),
+            parse_scenario(_case_raw(base, Case(0, 0, {}, [f"{k}={toml_value(first.values[k])}"]), spec.runs, src),
                            source=src, base_dir=base_dir)
         except ScenarioError as exc:
             bad = [m for m in exc.messages if m.endswith(": unknown key") or "no entry" in m or "is not a table" in m]
@@ -679,7 +653,7 @@ def _cell(v) -> str:
     if isinstance(v, float):
         return "" if math.isnan(v) else repr(v)
     if isinstance(v, (bool, list, dict)):
-        return _toml_value(v)
+        return toml_value(v)
     return str(v)
 
 
@@ -895,21 +869,11 @@ def add_cli(subparsers) -> None:
     p.set_defaults(func=cli_main)
 
 
-def _resolve(name: str) -> Path:
-    p = Path(name)
-    if p.is_file():
-        return p
-    root = assets.scenarios_dir()
-    for cand in (root / name, root / f"{name}.toml", root / "sweeps" / name, root / "sweeps" / f"{name}.toml"):
-        if cand.is_file():
-            return cand
-    return p
-
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco sweep``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     from .executors import ExecutorError, make_executor
-    sweep = load_sweep(_resolve(args.sweep), args.overrides, check_cases=args.dry_run)
+    sweep = load_sweep(_assets.resolve_named(args.sweep, "", "sweeps"), args.overrides, check_cases=args.dry_run)
     if args.dry_run:
         for c in sweep.cases:
             print(f"case {c.index:>5}  seed {c.seed:>10}  {' '.join(c.overrides)}"

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controllers.force_loop import ForceLoop, force_scale
-from .scenario import Scenario, apply_overrides, parse_scenario
+from .scenario import Scenario, parse_scenario
 
 __all__ = ["RelayResult", "relay_experiment", "fragment"]
 

@@ -12,7 +12,8 @@ import pytest
 from afc_mujoco.executors import ExecutorError, make_executor
 from afc_mujoco.scenario import ScenarioError, apply_overrides
 from afc_mujoco.sweep import (CaseTask, add_cli, case_seed, cli_main, load_sweep, results_table, run_case,
-                              run_sweep, shipped_sweeps, write_sweep_outputs, _toml_value)
+                              run_sweep, shipped_sweeps, write_sweep_outputs)
+from afc_mujoco.tomlio import toml_value as _toml_value
 
 # A 0.5 s scenario with passive + PID-AFC: ~50 ms a case.
 SCENARIO = """

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any, Optional
 
-from pydantic import BaseModel, Field, field_validator
+from pydantic import Field, field_validator
 
 from .base import CONTROLLERS, Controller, ParamsBase, register
 
