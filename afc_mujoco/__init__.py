@@ -3,7 +3,7 @@
 The public entry points for notebooks and studies::
 
     from afc_mujoco import load_scenario, simulate
-    sc = load_scenario("scenarios/seed/ch2_bump_flafc.toml", overrides=["duration=2"])
+    sc = load_scenario("scenarios/seed/ch2_bump_4cm_flafc_hydraulic.toml", overrides=["duration=2"])
     result = simulate(sc)
     result.runs["passive"].metrics["body_acc_rms"]
 

@@ -75,7 +75,7 @@ class RigTask(control.Task):
         # Rows: every control step, or every physics step (trace_physics_rate).
         self._every_physics = trace_physics_rate and n_sub_steps > 1
         self._n = (n_phys if self._every_physics else n_control_steps) + 1
-        self.trace = np.zeros((self._n, 8))  # t, z_s, z_u, z_r, body_acc(true), f_act, ten_tyre, -
+        self.trace = np.zeros((self._n, 7))  # t, z_s, z_u, z_r, body_acc (true), f_act, tyre tendon length
         self._k = 0
 
     # ---- dm_control hooks -------------------------------------------------
