@@ -196,6 +196,7 @@ class RigTask(control.Task):
         bias, passive, ctrl = d_own.qfrc_bias, d_own.qfrc_passive, d_own.ctrl
         actuate = self._adapter.stage_callback(physics)
 
+        # Two closures rather than one with an `if`: this runs at every RK4 stage.
         if actuate is None:
             def stage(m_, d_):
                 if d_ is d_own:

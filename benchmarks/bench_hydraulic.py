@@ -16,27 +16,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import rollout  # noqa: E402
+from baseline import bare_rollout, best  # noqa: E402  (benchmarks/baseline.py)
 
 from afc_mujoco.actuation import make_adapter  # noqa: E402
 from afc_mujoco.rig import compile_rig  # noqa: E402
 from afc_mujoco.scenario import parse_scenario  # noqa: E402
 from afc_mujoco.simulation import simulate  # noqa: E402
-
-
-def best(fn, repeat):
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return min(ts)
 
 
 def main():
@@ -54,13 +42,7 @@ def main():
     n = sc.n_control_steps * sc.sim.n_sub_steps
     adapter = make_adapter("hydraulic", param_set=None, params={})
     model = compile_rig(timestep=sc.sim.timestep, spec_hook=adapter.spec_hook)
-    data = mujoco.MjData(model)
-    state0 = np.empty((1, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    mujoco.mj_getState(model, data, state0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    ctrl = np.zeros((1, n, model.nu))
-
-    def bare():
-        rollout.rollout(model, data, state0, ctrl)
+    bare = bare_rollout(model, n)
 
     def project():
         simulate(sc)

@@ -17,29 +17,17 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import rollout  # noqa: E402
+from baseline import bare_rollout, best  # noqa: E402  (benchmarks/baseline.py)
 
 from afc_mujoco.actuation import NoStrut  # noqa: E402
 from afc_mujoco.recording import write_recording  # noqa: E402
 from afc_mujoco.rig import compile_rig  # noqa: E402
 from afc_mujoco.scenario import parse_scenario  # noqa: E402
 from afc_mujoco.simulation import simulate  # noqa: E402
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main():
@@ -54,13 +42,7 @@ def main():
     n = sc.n_control_steps * sc.sim.n_sub_steps
 
     model = compile_rig(spec_hook=NoStrut().spec_hook)
-    data = mujoco.MjData(model)
-    state0 = np.empty((1, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    mujoco.mj_getState(model, data, state0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    ctrl = np.zeros((1, n, model.nu))
-
-    def bare():
-        rollout.rollout(model, data, state0, ctrl)
+    bare = bare_rollout(model, n)
 
     result = {}
 
