@@ -23,6 +23,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, 
                       create_model, field_validator, model_validator)
 
 from . import assets, roads
+from .errors import ScenarioError
+from .strict import Strict
 from .controllers import CONTROLLERS
 from .controllers.force_loop import ForceLoopParams
 from .faults import FaultConfig
@@ -40,17 +42,7 @@ MAX_CONTROL_STEPS = 20_000_000
 MAX_ROAD_DISPLACEMENT = 0.5
 
 
-class ScenarioError(ValueError):
-    """A scenario (file or override) is invalid.  ``messages`` holds one line per
-    problem, each naming the file and the key."""
-
-    def __init__(self, messages: list[str]):
-        self.messages = list(messages)
-        super().__init__("\n".join(self.messages))
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+_Strict = Strict
 
 
 class SimConfig(_Strict):

@@ -73,7 +73,7 @@ def _build(sc: Scenario, ctrl_cfg, force_loop=None):
     model = compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides(), sc.sim.timestep,
                         sc.sim.integrator, spec_hook=adapter.spec_hook)
     nominal = RigParams.from_model(compile_rig(mjcf, sc.rig.param_set(), None))
-    ctx = ControlContext(dt=sc.sim.control_timestep, nominal_sprung_mass=nominal.sprung_mass)
+    ctx = ControlContext(dt=sc.sim.control_timestep, rig=nominal)
     params = ctrl_cfg.model_dump(exclude={"kind", "name"})
     controller = make_controller(ctrl_cfg.kind, params, ctx)
     loop = None
@@ -132,9 +132,10 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                     sig[k] = controller.signals() + (u,)
                     obs = step(u).observation
         except Diverged as exc:
-            row = task.trace[task._k]
-            state = (f"z_s = {row[1]:.6g} m, z_u = {row[2]:.6g} m, z_r = {row[3]:.6g} m, "
-                     f"body acceleration = {row[4]:.6g} m/s^2, strut force = {row[5]:.6g} N at t = {row[0]:.4f} s")
+            row = task.last_row()
+            state = (f"z_s = {row['z_s']:.6g} m, z_u = {row['z_u']:.6g} m, z_r = {row['z_r']:.6g} m, "
+                     f"body acceleration = {row['body_acc']:.6g} m/s^2, strut force = {row['f_act']:.6g} N "
+                     f"at t = {row['t']:.4f} s")
             if physics.data.act.size:
                 state += f"; actuator states now {[float(a) for a in physics.data.act]}"
             raise SimulationError(
@@ -146,7 +147,7 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     if sig_names and n:
         sig[n] = sig[n - 1]
     dt_trace = sc.sim.control_timestep
-    if task._every_physics:  # commands and signals are held between control steps
+    if task.every_physics:  # commands and signals are held between control steps
         f_cmd = np.concatenate([np.repeat(f_cmd[:-1], n_sub), f_cmd[-1:]])
         sig = np.concatenate([np.repeat(sig[:-1], n_sub, axis=0), sig[-1:]])
         dt_trace = sc.sim.timestep

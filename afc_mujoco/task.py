@@ -35,15 +35,10 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from . import rig as _rig
+from .rig.contract import OBSERVATION_KEYS, TRACE_COLUMNS
+from .rig.physics import TRACE_ROW
 
 __all__ = ["RigTask", "OBSERVATION_KEYS", "TRACE_COLUMNS"]
-
-#: What the controller sees each control step (sensor readings, SI).
-OBSERVATION_KEYS = ("t", "body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_act")
-#: Ground-truth columns of the trace, in order.
-TRACE_COLUMNS = ("t", "z_r", "z_s", "z_u", "body_acc", "susp_defl", "tyre_defl",
-                 "tyre_force", "f_act", "f_cmd")
 
 
 class RigTask(control.Task):
@@ -73,23 +68,22 @@ class RigTask(control.Task):
         self._road_zdq = np.ascontiguousarray(zd, dtype=float)
         self._road_zdd = np.ascontiguousarray(zdd, dtype=float)
         # Rows: every control step, or every physics step (trace_physics_rate).
-        self._every_physics = trace_physics_rate and n_sub_steps > 1
-        self._n = (n_phys if self._every_physics else n_control_steps) + 1
-        self.trace = np.zeros((self._n, 7))  # t, z_s, z_u, z_r, body_acc (true), f_act, tyre tendon length
+        #: True when the trace has a row per physics step (else per control step).
+        self.every_physics = trace_physics_rate and n_sub_steps > 1
+        self._n = (n_phys if self.every_physics else n_control_steps) + 1
+        #: Raw ground truth, one row per sample (fields ``rig.physics.TRACE_ROW``).
+        self.trace = np.zeros((self._n, len(TRACE_ROW)))
         self._k = 0
 
     # ---- dm_control hooks -------------------------------------------------
     def initialize_episode(self, physics):
-        m, d = physics.model.ptr, physics.data.ptr
         # Start at the loaded static equilibrium; a road that does not start at
         # zero height shifts the whole rig with it.
-        d.qpos[:] = self._road_z
-        d.qvel[:] = 0.0
-        d.qvel[m.jnt_dofadr[m.joint(_rig.ROAD_Z).id]] = self._road_zd
+        physics.set_rest(self._road_z, self._road_zd)
         self._adapter.initialize(physics)
         if self._faults is not None:
             self._faults.reset()
-        self._bind(physics)
+        self._k = 0
 
     def before_step(self, action, physics):
         if self._faults is not None:
@@ -101,24 +95,10 @@ class RigTask(control.Task):
     def after_step(self, physics):
         if self._k + 1 < self._n:
             self._k += 1
-            self._store(physics)
+            physics.trace_row(self.trace[self._k])
 
     def get_observation(self, physics):
-        d = physics.data.ptr
-        s = d.sensordata
-        a = physics._sens
-        g = physics.rig.gravity
-        obs = {
-            "t": d.time,
-            # Accelerometers are zeroed at rest (the seed measures from the
-            # static equilibrium): the reading minus 1 g.
-            "body_acc": float(s[a["body_acc"] + 2] - g),
-            "wheel_acc": float(s[a["wheel_acc"] + 2] - g),
-            "susp_defl": float(s[a["susp_defl"]]),
-            "body_disp": float(s[a["body_disp"]]),
-            "road_disp": float(s[a["road_disp"]]),
-            "f_act": float(s[a["f_act"]]),
-        }
+        obs = physics.readings()
         if self._sensors is not None:
             obs = self._sensors(obs, self._adapter.pressure_force(physics) if self._sensors.pressure else None)
         if self._faults is not None:
@@ -132,39 +112,25 @@ class RigTask(control.Task):
         return specs.Array(shape=(1,), dtype=float, name="actuator_command")
 
     # ---- trace -------------------------------------------------------------
-    def _store(self, physics):
-        d = physics.data.ptr
-        q = d.qpos
-        row = self.trace[self._k]
-        row[0] = d.time
-        row[1] = q[self._qs]
-        row[2] = q[self._qu]
-        row[3] = q[self._qr]
-        row[4] = d.qacc[self._vs]
-        row[5] = d.actuator_force[self._strut]
-        row[6] = d.ten_length[self._tyre]
+    @property
+    def n_rows(self) -> int:
+        """Rows of the trace stored so far."""
+        return self._k + 1
+
+    def last_row(self) -> dict[str, float]:
+        """The last stored trace row by field name (``rig.physics.TRACE_ROW``)."""
+        return dict(zip(TRACE_ROW, (float(v) for v in self.trace[self._k])))
 
     def start_trace(self, physics):
         """Store row 0 (call right after env.reset())."""
         self._k = 0
-        self._store(physics)
-        if self._every_physics:
+        physics.trace_row(self.trace[0])
+        if self.every_physics:
             physics.substep_hook = lambda: self.after_step(physics)
-
-    def _bind(self, physics):
-        m = physics.model.ptr
-        self._qs = physics._qadr[_rig.BODY_Z]
-        self._qu = physics._qadr[_rig.WHEEL_Z]
-        self._qr = physics._qadr[_rig.ROAD_Z]
-        self._vs = int(m.jnt_dofadr[m.joint(_rig.BODY_Z).id])
-        self._strut = m.actuator(_rig.STRUT).id
-        self._tyre = m.tendon(_rig.TYRE).id
-        self._k = 0
 
     def columns(self, physics, f_cmd: np.ndarray) -> dict[str, np.ndarray]:
         """The trace as named columns (TRACE_COLUMNS), SI units."""
         tr = self.trace[: self._k + 1]
-        p = physics.rig
         z_s, z_u, z_r = tr[:, 1], tr[:, 2], tr[:, 3]
         return {
             "t": tr[:, 0].copy(),
@@ -174,7 +140,7 @@ class RigTask(control.Task):
             "body_acc": tr[:, 4].copy(),
             "susp_defl": z_s - z_u,
             "tyre_defl": z_u - z_r,
-            "tyre_force": np.maximum(0.0, p.k_t * (p.tyre_rest - tr[:, 6])),
+            "tyre_force": physics.tyre_forces(tr[:, 6]),
             "f_act": tr[:, 5].copy(),
             "f_cmd": np.asarray(f_cmd[: self._k + 1], dtype=float),
         }
@@ -183,14 +149,9 @@ class RigTask(control.Task):
     @contextlib.contextmanager
     def callbacks(self, physics):
         """Install the per-stage callback for this physics; restore on exit."""
-        m = physics.model.ptr
         d_own = physics.data.ptr
-        dof = int(m.jnt_dofadr[m.joint(_rig.ROAD_Z).id])
-        drive = m.actuator(_rig.ROAD_DRIVE).id
-        if m.actuator_gear[drive, 0] != 1.0 or m.dof_damping[dof] != 0.0:
-            raise _rig.RigError("road_drive must have gear 1 and road_z no damping")
-        # Slide on the world body: the mass matrix row of the piston is diagonal.
-        mass = float(m.body_subtreemass[m.body(_rig.PISTON).id] + m.dof_armature[dof])
+        dof = physics.road_dof()
+        drive, mass = physics.road_drive()
         zdd = self._road_zdd
         inv_half = self._inv_half
         bias, passive, ctrl = d_own.qfrc_bias, d_own.qfrc_passive, d_own.ctrl
@@ -209,7 +170,7 @@ class RigTask(control.Task):
 
         zq, zdq = self._road_zq, self._road_zdq
         qpos, qvel = d_own.qpos, d_own.qvel
-        qadr = int(m.jnt_qposadr[m.joint(_rig.ROAD_Z).id])
+        qadr = physics.road_qpos()
 
         def anchor():
             k = int(d_own.time * inv_half + 0.5)

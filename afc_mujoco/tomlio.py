@@ -1,7 +1,7 @@
 """TOML in and out for scenarios and study files (one place for both).
 
 ``read_toml(path)`` turns every way a file can be unreadable into a
-:class:`~afc_mujoco.scenario.ScenarioError` naming the file; ``toml_value(v)``
+:class:`~afc_mujoco.errors.ScenarioError` naming the file; ``toml_value(v)``
 writes a value back as exact TOML text (floats by ``repr``, so a value passed
 on as ``--set key=<text>`` reaches the scenario bit for bit).
 """
@@ -14,12 +14,13 @@ import re
 import tomllib
 from pathlib import Path
 
+from .errors import ScenarioError
+
 __all__ = ["read_toml", "toml_value", "toml_key"]
 
 
 def read_toml(path: Path) -> dict:
     """Parse a TOML file; raises ScenarioError naming the file."""
-    from .scenario import ScenarioError
     path = Path(path)
     if not path.is_file():
         raise ScenarioError([f"{path}: file not found"])

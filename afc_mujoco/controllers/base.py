@@ -6,7 +6,7 @@ computer sees -- never the simulator's state.  Each control step::
     f_cmd = controller(observation)     # desired strut force [N]
 
 ``observation`` is a mapping with the keys of
-:data:`afc_mujoco.task.OBSERVATION_KEYS`: ``t`` [s], ``body_acc`` and
+:data:`afc_mujoco.rig.contract.OBSERVATION_KEYS`: ``t`` [s], ``body_acc`` and
 ``wheel_acc`` [m/s^2] (accelerometers zeroed at rest), ``susp_defl`` and
 ``body_disp`` and ``road_disp`` [m] (LVDTs), ``f_act`` [N] (strut load cell).
 
@@ -19,19 +19,20 @@ from the scenario, ``extra="forbid"``) and register by name with
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Mapping
+from typing import TYPE_CHECKING, ClassVar, Mapping
 
-from pydantic import BaseModel, ConfigDict
+from ..strict import Strict
+
+if TYPE_CHECKING:  # controllers never import MuJoCo: the nominal rig is plain data
+    from ..rig.contract import RigParams
 
 __all__ = ["Controller", "ControlContext", "ParamsBase", "register", "CONTROLLERS"]
 
 CONTROLLERS: dict[str, type["Controller"]] = {}
 
 
-class ParamsBase(BaseModel):
+class ParamsBase(Strict):
     """Base of every controller's parameter model (unknown keys refused)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 @dataclass(frozen=True)
@@ -39,13 +40,19 @@ class ControlContext:
     """What a controller may know besides its observations.
 
     dt: control period [s].
-    nominal_sprung_mass: the *design* value of m_s [kg] from the scenario's
-      nominal parameter set -- what an engineer would type into the controller,
-      not the (possibly perturbed) simulated plant.
+    rig: the *nominal* rig (:class:`~afc_mujoco.rig.contract.RigParams`, SI,
+      gravity included), compiled once per scenario from its MJCF and parameter
+      set *without* the scenario's overrides -- what an engineer would type
+      into the controller, not the (possibly perturbed) simulated plant.
     """
 
     dt: float
-    nominal_sprung_mass: float
+    rig: "RigParams"
+
+    @property
+    def nominal_sprung_mass(self) -> float:
+        """The design value of m_s [kg] (``rig.sprung_mass``)."""
+        return self.rig.sprung_mass
 
 
 class Controller:

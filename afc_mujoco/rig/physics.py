@@ -1,0 +1,199 @@
+"""``RigPhysics``: the dm_control Physics of the rig, with every read-out by name.
+
+The task, the simulation and the recording read the rig only through the
+public methods here (as dm_control's suite tasks call ``physics.pole_angle_
+cosine()``); nothing outside indexes MuJoCo arrays by hand.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from dm_control.mujoco import Physics, wrapper
+
+from .contract import (ACCELEROMETERS, BODY_Z, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
+                       SUSPENSION, TYRE, WHEEL_Z, RigParams)
+from .model import RigError
+
+__all__ = ["Diverged", "RigPhysics", "TRACE_ROW"]
+
+#: Fields of one raw trace row (:meth:`RigPhysics.trace_row`), SI: time [s],
+#: body, wheel and road displacement [m], true body acceleration [m/s^2],
+#: strut force [N], tyre tendon length [m].
+TRACE_ROW = ("t", "z_s", "z_u", "z_r", "body_acc", "f_act", "tyre_length")
+
+
+class Diverged(RuntimeError):
+    """A control step produced a bad state: it started at ``time`` [s] and
+    ended at ``end`` [s]; ``warnings`` names what was wrong."""
+
+    def __init__(self, time: float, end: float, warnings: list[str]):
+        self.time, self.end, self.warnings = time, end, warnings
+        super().__init__(f"{', '.join(warnings)} in the control step from t = {time:.6f} s to {end:.6f} s")
+
+
+class RigPhysics(Physics):
+    """dm_control Physics of the rig with named read-outs (SI units).
+
+    ``step`` runs ``mj_step`` n times, then ``mj_forward`` once, so that every
+    field read after a step -- accelerometers, the actuator force, qacc -- is
+    the value *at the current state* with the currently held control.  (After a
+    bare RK4 ``mj_step``, sensors and qacc belong to the start of the step.)
+    """
+
+    @classmethod
+    def from_mj_model(cls, model: mujoco.MjModel) -> "RigPhysics":
+        """Wrap a compiled ``mujoco.MjModel`` (e.g. from :func:`compile_rig`)."""
+        return cls.from_model(wrapper.MjModel(model))
+
+    def _reload_from_data(self, data):
+        super()._reload_from_data(data)
+        m = self.model.ptr
+        self._qadr = {j: int(m.jnt_qposadr[m.joint(j).id]) for j in (BODY_Z, WHEEL_Z, ROAD_Z)}
+        self._qs, self._qu, self._qr = (self._qadr[j] for j in (BODY_Z, WHEEL_Z, ROAD_Z))
+        self._vs = int(m.jnt_dofadr[m.joint(BODY_Z).id])
+        self._no_warnings = bytes(self._warnings.nbytes)  # all counters zero (tobytes is 10x cheaper than any())
+        # The z axis of an accelerometer (3 values), the only value of the others.
+        self._sens = {n: int(m.sensor_adr[m.sensor(n).id]) + (2 if n in ACCELEROMETERS else 0) for n in SENSORS}
+        self._strut = m.actuator(STRUT).id
+        self._tyre = m.tendon(TYRE).id
+        #: The compiled rig's physical values (SI).
+        self.rig = RigParams.from_model(m)
+
+    #: Callables run between the last ``mj_step`` and the ``mj_forward`` of
+    #: :meth:`step`: the task re-anchors the road piston on the exact profile
+    #: and projects actuator states onto their admissible box, once per
+    #: control step.
+    before_forward: tuple = ()
+
+    def step(self, nstep: int = 1) -> None:
+        """``nstep`` physics steps, then one ``mj_forward``.
+
+        MuJoCo's auto-reset is disabled in every rig model (:func:`compile_rig`),
+        so a bad state is never silently replaced by the initial one: it stays
+        (NaN or growing) and the check after the step raises :class:`Diverged`
+        -- as does any MuJoCo warning (e.g. a NaN command, which MuJoCo would
+        otherwise zero and carry on)."""
+        m, d = self.model.ptr, self.data.ptr
+        t0 = d.time
+        sub = self.substep_hook
+        if sub is None:
+            mujoco.mj_step(m, d, nstep)
+        else:  # a consistent read-out after every physics step
+            for _ in range(nstep - 1):
+                mujoco.mj_step(m, d)
+                mujoco.mj_forward(m, d)
+                sub()
+            mujoco.mj_step(m, d)
+        for hook in self.before_forward:
+            hook()
+        mujoco.mj_forward(m, d)
+        q = d.qpos
+        lim = self.divergence_limit
+        if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim) \
+                or self._warnings.tobytes() != self._no_warnings:
+            counts = d.warning.number
+            names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
+            if not names:
+                names = [f"body or wheel more than {lim} m from the road (or not finite)"]
+            raise Diverged(t0, d.time, names)
+
+    #: Called after every physics step but the last of :meth:`step` (with the
+    #: data forwarded), to record the trace at the physics rate.
+    substep_hook = None
+
+    #: A body or wheel this far [m] from the road piston means the run has
+    #: diverged, long before MuJoCo's own 1e10 limit (``sim.divergence_limit``).
+    divergence_limit = 1.0
+
+    # --- ground-truth read-outs (for the trace and metrics, not for controllers)
+    def z(self) -> tuple[float, float, float]:
+        """(z_s, z_u, z_r) displacements from equilibrium [m]."""
+        q = self.data.ptr.qpos
+        return q[self._qs], q[self._qu], q[self._qr]
+
+    def tyre_force(self) -> float:
+        """Total tyre force [N], >= 0: k_t * compression, 0 when lifted off."""
+        d = self.data.ptr
+        return max(0.0, self.rig.k_t * (self.rig.tyre_rest - float(d.ten_length[self._tyre])))
+
+    def tyre_forces(self, tyre_length: np.ndarray) -> np.ndarray:
+        """Tyre force [N] from tyre tendon lengths [m] (a column of the trace)."""
+        return np.maximum(0.0, self.rig.k_t * (self.rig.tyre_rest - tyre_length))
+
+    def trace_row(self, row: np.ndarray) -> None:
+        """Write the ground truth of the current state into ``row`` (fields
+        :data:`TRACE_ROW`); no allocation, called every step."""
+        d = self.data.ptr
+        q = d.qpos
+        row[0] = d.time
+        row[1] = q[self._qs]
+        row[2] = q[self._qu]
+        row[3] = q[self._qr]
+        row[4] = d.qacc[self._vs]
+        row[5] = d.actuator_force[self._strut]
+        row[6] = d.ten_length[self._tyre]
+
+    # --- the rig computer's view
+    def sensor(self, name: str) -> float:
+        """The raw reading of a named MJCF sensor [SI] (an accelerometer's z axis,
+        gravity included)."""
+        return float(self.data.ptr.sensordata[self._sens[name]])
+
+    def readings(self) -> dict[str, float]:
+        """The sensors as the rig's computer sees them (keys
+        :data:`~afc_mujoco.rig.contract.OBSERVATION_KEYS`, SI).  Accelerometers
+        are zeroed at rest (the seed measures from the static equilibrium):
+        the reading minus 1 g."""
+        d = self.data.ptr
+        s = d.sensordata
+        a = self._sens
+        g = self.rig.gravity
+        return {
+            "t": d.time,
+            "body_acc": float(s[a["body_acc"]] - g),
+            "wheel_acc": float(s[a["wheel_acc"]] - g),
+            "susp_defl": float(s[a["susp_defl"]]),
+            "body_disp": float(s[a["body_disp"]]),
+            "road_disp": float(s[a["road_disp"]]),
+            "f_act": float(s[a["f_act"]]),
+        }
+
+    # --- the road piston
+    def set_rest(self, z_road: float, zd_road: float) -> None:
+        """Put the whole rig at its loaded equilibrium shifted by the road height
+        ``z_road`` [m], at rest but for the piston's velocity ``zd_road`` [m/s]."""
+        d = self.data.ptr
+        d.qpos[:] = z_road
+        d.qvel[:] = 0.0
+        d.qvel[self.road_dof()] = zd_road
+
+    def road_dof(self) -> int:
+        """Velocity address of the road piston's slide."""
+        m = self.model.ptr
+        return int(m.jnt_dofadr[m.joint(ROAD_Z).id])
+
+    def road_qpos(self) -> int:
+        """Position address of the road piston's slide."""
+        return self._qr
+
+    def road_drive(self) -> tuple[int, float]:
+        """(actuator id, moving mass [kg]) of the piston's drive: the drive force
+        that gives the piston acceleration a is ``mass a + bias - passive``.
+        Refuses a drive with gear != 1 or a damped piston slide."""
+        m = self.model.ptr
+        dof = self.road_dof()
+        drive = m.actuator(ROAD_DRIVE).id
+        if m.actuator_gear[drive, 0] != 1.0 or m.dof_damping[dof] != 0.0:
+            raise RigError("road_drive must have gear 1 and road_z no damping")
+        # Slide on the world body: the mass matrix row of the piston is diagonal.
+        return drive, float(m.body_subtreemass[m.body(PISTON).id] + m.dof_armature[dof])
+
+    # --- the strut
+    def strut_id(self) -> int:
+        """Actuator id of the strut (the force between body and wheel)."""
+        return self._strut
+
+    def suspension_id(self) -> int:
+        """Tendon id of the suspension (length = stroke z_s - z_u [m])."""
+        return self.model.ptr.tendon(SUSPENSION).id
