@@ -10,6 +10,12 @@ and ``force``) and is built from a parameter file beside the code
     strut = actuators.load("hydraulic", "seed_printed")        # alpha as printed
     strut = actuators.load("pneumatic", supply_pressure=8e5)   # an override
 
+A new actuator is one module here (a class following the protocol, with
+``from_params``) and one parameter file ``params/<name>_default.toml``, entered
+in :data:`MODELS`; the rig, the force loop and the scenarios take their kinds
+and everything model-specific (force scale, pressure reading, supply pressure,
+flow feed-forward) from the registry and the model.
+
 Modules: ``base`` (protocol), ``parameters`` (files in params/ -> validated dataclasses),
 ``ideal``, ``hydraulic``, ``pneumatic``, ``orifice`` (compressible mass flow),
 ``stability`` (stiffness, largest stable RK4 step).

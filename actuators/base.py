@@ -23,7 +23,7 @@ class ActuatorModel(Protocol):
     """An actuator between sprung and unsprung mass, with its own states.
 
     Attributes:
-      name: registry name, "ideal" | "hydraulic" | "pneumatic".
+      name: registry name (``actuators.MODELS``), e.g. "hydraulic".
       n_states: number of states (>= 1); the last is not necessarily the force.
       state_names: one name with unit per state, e.g. ("P_L [Pa]", "x_v [m]").
       command_name: the command with unit, e.g. "i_v [A]".
@@ -36,6 +36,16 @@ class ActuatorModel(Protocol):
         prescribed stroke motion) is stable at over its typical operating points,
         halved as margin; see ``actuators.stability``.
       params: the frozen parameter dataclass the model was built from.
+      force_scale: F_ref [N], the force the fully open valve can hold; the
+        force loop normalises its error by it.
+      supply_pressure_param: name of the parameter that a supply-pressure
+        fault scales (e.g. "supply_pressure"), or None if the model has no
+        supply.
+      supports_flow_feedforward: True if the model also offers, for the force
+        loop's ``compensation = "flow"``, ``feedforward_lead`` (the valve lag [s]
+        the feed-forward leads by) and ``flow_feedforward(stroke_velocity [m/s],
+        force [N], gain [-]) -> command``: the command whose valve opening
+        supplies ``gain`` x the flow the stroke draws.
     """
 
     name: str
@@ -45,6 +55,9 @@ class ActuatorModel(Protocol):
     command_range: tuple[float, float]
     state_bounds: tuple[tuple[float, float], ...]
     recommended_timestep: float
+    force_scale: float
+    supply_pressure_param: str | None
+    supports_flow_feedforward: bool
 
     def initial_state(self, stroke: float = 0.0) -> list[float]:
         """States at rest at zero command and the given stroke [m] (zero force)."""
@@ -57,4 +70,9 @@ class ActuatorModel(Protocol):
 
     def force(self, states: Sequence[float]) -> float:
         """Actuator force [N] along the suspension, > 0 pushes body and wheel apart."""
+        ...
+
+    def pressure_force(self, states: Sequence[float]) -> tuple[float, float, float] | None:
+        """(A_a P_a - A_b P_b [N], A_a [m^2], A_b [m^2]) from the pressure states: what
+        pressure transducers give (no seal friction); None for a model without chambers."""
         ...

@@ -90,6 +90,8 @@ class HydraulicActuator:
     n_states = 2
     state_names = ("P_L [Pa]", "x_v [m]")
     command_name = "i_v [A]"
+    supply_pressure_param = "supply_pressure"
+    supports_flow_feedforward = True
 
     def __init__(self, params: HydraulicParams):
         self.params = params
@@ -101,6 +103,8 @@ class HydraulicActuator:
         self._k = (p.beta, p.alpha * p.piston_area, p.gamma, p.supply_pressure,
                    1.0 / p.valve_time_constant, p.valve_gain, i_max, p.spool_travel_max)
         self._area = p.piston_area
+        self.force_scale = p.piston_area * p.supply_pressure  # A P_s: the largest force
+        self.feedforward_lead = p.valve_time_constant
         self.recommended_timestep = 0.5 * min(max_stable_timestep(self, **pt)
                                               for pt in self.operating_points())
 
@@ -146,3 +150,23 @@ class HydraulicActuator:
     def force(self, states):
         """f_a = A P_L [N]."""
         return self._area * states[0]
+
+    def pressure_force(self, states):
+        """(A P_L [N], A, A [m^2]): the load pressure times the ram area."""
+        a = self.params.piston_area
+        return a * states[0], a, a
+
+    def flow_feedforward(self, stroke_velocity, force, gain=1.0):
+        """Current [A] whose spool opening supplies ``gain`` [-] x the flow A v the
+        stroke velocity v [m/s] draws, at the load pressure of ``force`` [N]:
+
+            x_ff = alpha A v / (gamma sqrt(P_s - sgn(v) P_L)),   i_ff = x_ff / k_v
+
+        (the pressure head is floored at 1 % of P_s, where the valve saturates anyway).
+        """
+        q = self.params
+        v = stroke_velocity
+        p_l = force / q.piston_area
+        head = q.supply_pressure - math.copysign(p_l, v) if v != 0.0 else q.supply_pressure
+        x_ff = q.alpha * q.piston_area * v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
+        return gain * x_ff / q.valve_gain

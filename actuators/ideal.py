@@ -45,12 +45,15 @@ class IdealActuator:
     n_states = 1
     state_names = ("f [N]",)
     command_name = "f_cmd [N]"
+    supply_pressure_param = None
+    supports_flow_feedforward = False
 
     def __init__(self, params: IdealParams):
         self.params = params
         f = params.force_max
         self.command_range = (-f, f)
         self.state_bounds = ((-f, f),)
+        self.force_scale = f
         self._k = (1.0 / params.tau, -f, f)
         # the lag alone: lambda = -1/tau (independent of the operating point)
         self.recommended_timestep = 0.5 * max_stable_timestep(self)
@@ -73,3 +76,7 @@ class IdealActuator:
     def force(self, states):
         """The force state [N]."""
         return states[0]
+
+    def pressure_force(self, states):
+        """None: no chambers to measure."""
+        return None

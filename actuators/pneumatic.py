@@ -130,12 +130,16 @@ class PneumaticActuator:
     n_states = 4
     state_names = ("P_a [Pa]", "P_b [Pa]", "s [-]", "F_f [N]")
     command_name = "u [V]"
+    supply_pressure_param = "supply_pressure"
+    supports_flow_feedforward = False
 
     def __init__(self, params: PneumaticParams):
         self.params = p = params
         self.area_a = math.pi * p.bore ** 2 / 4.0
         self.area_b = math.pi * (p.bore ** 2 - p.rod_diameter ** 2) / 4.0
         self.command_range = (-p.command_max, p.command_max)
+        # A_a (P_s - P_atm): chamber a at supply against the exhaust
+        self.force_scale = self.area_a * (p.supply_pressure - p.atmospheric_pressure)
         inf = math.inf
         self.state_bounds = ((0.0, inf), (0.0, inf), (-1.0, 1.0), (-inf, inf))
         self._flow = make_mass_flow(p.heat_capacity_ratio, p.gas_constant, p.laminar_ratio)
@@ -227,3 +231,8 @@ class PneumaticActuator:
         """f = P_a A_a - P_b A_b - P_atm A_rod - F_f [N]."""
         a_a, a_b, rod = self._force_k
         return states[0] * a_a - states[1] * a_b - rod - states[3]
+
+    def pressure_force(self, states):
+        """(A_a P_a - A_b P_b [N], A_a, A_b [m^2]): the chamber pressures alone (no seal friction)."""
+        a, b = self.area_a, self.area_b
+        return a * states[0] - b * states[1], a, b

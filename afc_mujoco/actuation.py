@@ -8,9 +8,14 @@ rig:
 * ``ideal``   -- force = command [N]; with ``tau > 0`` through MuJoCo's exact
   first-order filter (``dyntype="filterexact"``, time constant tau [s]), so the
   lag state is integrated by MuJoCo with the mechanics;
-* ``hydraulic``, ``pneumatic`` (any model of the ``actuators`` package) --
-  :class:`ModelStrut`: the model's states are MuJoCo activations, so the
-  scenario's integrator advances them together with the mechanics.
+* every other model of the ``actuators`` registry (``actuators.MODELS``:
+  ``hydraulic``, ``pneumatic``, ...) -- :class:`ModelStrut`: the model's states
+  are MuJoCo activations, so the scenario's integrator advances them together
+  with the mechanics.  The registry's own ``ideal`` model (the same lag as an
+  ODE) is not used on the rig: MuJoCo's filter integrates it exactly.
+
+Nothing here depends on which model it is: force scale, pressure reading and
+supply pressure come from the model (:class:`actuators.ActuatorModel`).
 
 How a dynamic model is wired (measured on mujoco 4.0.1): the spec gets a second
 actuator ``strut_states`` on the suspension tendon with ``dyntype="user"``,
@@ -43,9 +48,12 @@ import math
 
 import mujoco
 
-from . import rig as _rig
+import actuators
 
-__all__ = ["NoStrut", "IdealForce", "ModelStrut", "make_adapter", "ADAPTERS", "STATES_ACTUATOR"]
+from .rig.contract import STRUT, SUSPENSION
+
+__all__ = ["NoStrut", "IdealForce", "ModelStrut", "make_adapter", "ADAPTERS", "NATIVE",
+           "STATES_ACTUATOR"]
 
 #: Name of the zero-gain actuator that carries a dynamic model's states.
 STATES_ACTUATOR = "strut_states"
@@ -58,7 +66,7 @@ class NoStrut:
     command_name = "none"
 
     def spec_hook(self, spec):
-        spec.actuator(_rig.STRUT).gainprm[0] = 0.0
+        spec.actuator(STRUT).gainprm[0] = 0.0
 
     def initialize(self, physics):
         physics.data.ptr.ctrl[:] = 0.0
@@ -102,7 +110,7 @@ class IdealForce:
         self.command_range = 0.0  # no natural D/A range: give [daq] dac_range
 
     def spec_hook(self, spec):
-        a = spec.actuator(_rig.STRUT)
+        a = spec.actuator(STRUT)
         if self.tau > 0.0:
             a.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
             a.dynprm[0] = self.tau
@@ -112,7 +120,7 @@ class IdealForce:
         d = physics.data.ptr
         d.ctrl[:] = 0.0
         d.act[:] = 0.0
-        self._i = physics.model.ptr.actuator(_rig.STRUT).id
+        self._i = physics.strut_id()
 
     def apply(self, action, physics):
         physics.data.ptr.ctrl[self._i] = 0.0 if self.lost else action
@@ -140,6 +148,8 @@ class ModelStrut:
     """A dynamic actuator model (``actuators`` package) integrated by MuJoCo."""
 
     def __init__(self, model, param_set=None, params=None):
+        """model: an ``actuators`` model; param_set, params: what it was loaded
+        from (its file and overrides), to rebuild it at another supply pressure."""
         self.model = model
         self.nominal = model
         self.kind = model.name
@@ -155,7 +165,7 @@ class ModelStrut:
         a = spec.add_actuator()
         a.name = STATES_ACTUATOR
         a.trntype = mujoco.mjtTrn.mjTRN_TENDON
-        a.target = _rig.SUSPENSION
+        a.target = SUSPENSION
         a.dyntype = mujoco.mjtDyn.mjDYN_USER
         a.actdim = self.model.n_states
         a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -167,8 +177,8 @@ class ModelStrut:
         m = physics.model.ptr
         self._sid = m.actuator(STATES_ACTUATOR).id
         self._adr = int(m.actuator_actadr[self._sid])
-        self._strut = m.actuator(_rig.STRUT).id
-        self._ten = m.tendon(_rig.SUSPENSION).id
+        self._strut = physics.strut_id()
+        self._ten = physics.suspension_id()
 
     def initialize(self, physics):
         self._bind(physics)
@@ -235,44 +245,44 @@ class ModelStrut:
         self._fns[1] = (lambda x: 0.0) if lost else self.model.force
 
     def set_supply_factor(self, factor: float):
-        """Supply pressure at ``factor`` x nominal (1 restores it)."""
-        import actuators
+        """Supply pressure at ``factor`` [-] x nominal (1 restores it)."""
+        key = self.nominal.supply_pressure_param
+        if key is None:
+            raise ValueError(f"the {self.kind} actuator has no supply pressure to change")
         p = dict(self._params)
-        p["supply_pressure"] = self.nominal.params.supply_pressure * factor
+        p[key] = getattr(self.nominal.params, key) * factor
         self.model = self.nominal if factor == 1.0 else actuators.load(self.kind, self._param_set, **p)
         self._fns[0] = self.model.derivative
         if not self.lost:
             self._fns[1] = self.model.force
 
     def pressure_force(self, physics):
-        """(A_a P_a - A_b P_b [N], A_a, A_b [m^2]) from the pressure states:
-        what pressure transducers give (no seal friction)."""
-        x = physics.data.ptr.act[self._adr:self._adr + self.model.n_states]
-        p = self.model.params
-        if self.kind == "hydraulic":
-            return (0.0 if self.lost else p.piston_area * x[0]), p.piston_area, p.piston_area
-        if self.kind == "pneumatic":
-            a, b = self.model.area_a, self.model.area_b
-            return (0.0 if self.lost else a * x[0] - b * x[1]), a, b
-        return None
+        """(A_a P_a - A_b P_b [N], A_a, A_b [m^2]) from the pressure states (the
+        model's ``pressure_force``; zero force while the strut is lost), or None."""
+        reading = self.model.pressure_force(physics.data.ptr.act[self._adr:self._adr + self.model.n_states])
+        if reading is None or not self.lost:
+            return reading
+        return 0.0, reading[1], reading[2]
 
 
-ADAPTERS = {"none": NoStrut, "ideal": IdealForce, "hydraulic": ModelStrut,
-            "pneumatic": ModelStrut}
+#: Kinds the rig realises with MuJoCo's own strut actuator (no model states).
+NATIVE = {"none": NoStrut, "ideal": IdealForce}
+
+#: Every actuator kind -> its adapter class: the native ones and the dynamic
+#: models of the ``actuators`` registry.
+ADAPTERS = {**NATIVE, **{k: ModelStrut for k in actuators.MODELS if k not in NATIVE}}
 
 
 def make_adapter(kind: str, **params):
     """Build the adapter of an actuator kind with its parameters.
 
-    ``hydraulic`` / ``pneumatic`` take ``param_set`` (a file of
-    ``actuators/params/``) and ``params`` (overrides by name).
+    Native kinds take their own keywords (``ideal``: ``tau`` [s]); a model of
+    the registry takes ``param_set`` (a file of ``actuators/params/``) and
+    ``params`` (overrides by name, SI).
     """
-    if kind in ("hydraulic", "pneumatic"):
-        import actuators
-        return ModelStrut(actuators.load(kind, params.get("param_set"), **params.get("params", {})),
-                          params.get("param_set"), params.get("params", {}))
-    try:
-        cls = ADAPTERS[kind]
-    except KeyError:
-        raise ValueError(f"unknown actuator kind {kind!r}; known: {', '.join(ADAPTERS)}") from None
-    return cls(**params)
+    if kind in NATIVE:
+        return NATIVE[kind](**params)
+    if kind in ADAPTERS:
+        param_set, overrides = params.get("param_set"), params.get("params", {})
+        return ModelStrut(actuators.load(kind, param_set, **overrides), param_set, overrides)
+    raise ValueError(f"unknown actuator kind {kind!r}; known: {', '.join(ADAPTERS)}")

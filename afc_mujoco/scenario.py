@@ -22,11 +22,13 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import (BaseModel, ConfigDict, Field, PositiveFloat, PrivateAttr, ValidationError,
                       create_model, field_validator, model_validator)
 
+import actuators
+
 from . import assets, roads
 from .errors import ScenarioError
 from .strict import Strict
 from .controllers import CONTROLLERS
-from .controllers.force_loop import ForceLoopParams
+from .controllers.force_loop import ForceLoopParams, flow_refusal
 from .faults import FaultConfig
 from .sensors import DAQConfig, SensorsConfig
 
@@ -92,26 +94,43 @@ class RigConfig(_Strict):
 class ActuatorConfig(_Strict):
     """The strut of every non-passive run.
 
-    ``ideal``: force = command (optionally lagged by tau).  ``hydraulic`` /
-    ``pneumatic``: the models of the ``actuators`` package, a parameter file
+    ``ideal``: force = command (optionally lagged by tau).  The models of the
+    ``actuators`` package (``hydraulic``, ``pneumatic``, ...): a parameter file
     (``param_set``) and overrides by name (``params``), driven through the
-    force loop of ``[force_loop]``."""
+    force loop of ``[force_loop]``.  A key that does not apply to the kind is
+    refused, even at its default value."""
 
-    kind: Literal["ideal", "hydraulic", "pneumatic"] = "ideal"
+    #: The kinds: "ideal" (force = command through MuJoCo's own first-order
+    #: filter, no model states) and every dynamic model of the ``actuators``
+    #: registry, driven through the force loop.
+    IDEAL: typing.ClassVar[str] = "ideal"
+    DYNAMIC: typing.ClassVar[tuple[str, ...]] = tuple(filter(IDEAL.__ne__, actuators.MODELS))
+    KINDS: typing.ClassVar[tuple[str, ...]] = (IDEAL,) + DYNAMIC
+
+    kind: Literal[KINDS] = IDEAL
     tau: float = Field(0.0, ge=0, description="ideal: first-order lag time constant [s] (0 = none)")
-    param_set: Optional[str] = Field(None, description="hydraulic/pneumatic: file actuators/params/<kind>_<set>.toml (default: default)")
-    params: dict[str, float] = Field(default_factory=dict, description="hydraulic/pneumatic: parameter overrides by name (SI)")
+    param_set: Optional[str] = Field(None, description="dynamic models: file actuators/params/<kind>_<set>.toml (default: default)")
+    params: dict[str, float] = Field(default_factory=dict, description="dynamic models: parameter overrides by name (SI)")
+
+    @property
+    def dynamic(self) -> bool:
+        """True for a model of the ``actuators`` registry (states, force loop)."""
+        return self.kind != self.IDEAL
 
     @model_validator(mode="after")
     def _by_kind(self):
-        if self.kind == "ideal" and (self.param_set is not None or self.params):
-            raise ValueError("param_set/params apply to hydraulic and pneumatic actuators only")
-        if self.kind != "ideal" and self.tau != 0.0:
-            raise ValueError("tau applies to the ideal actuator only")
+        keys = ("param_set", "params") if not self.dynamic else ("tau",)
+        wrong = [k for k in keys if k in self.model_fields_set]
+        if wrong:
+            applies = ("the ideal actuator" if self.dynamic else
+                       f"the dynamic actuator models ({', '.join(self.DYNAMIC)})")
+            verb = "apply" if len(wrong) > 1 else "applies"
+            raise ValueError(f"{'/'.join(wrong)} {verb} to {applies} only, not kind = {self.kind!r}")
         return self
 
     def adapter_args(self) -> dict:
-        if self.kind == "ideal":
+        """Keywords of ``actuation.make_adapter`` for this kind."""
+        if not self.dynamic:
             return {"tau": self.tau}
         return {"param_set": self.param_set, "params": dict(self.params)}
 
@@ -362,8 +381,7 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         elif np.max(np.abs(z)) > MAX_ROAD_DISPLACEMENT:
             errors.append(f"{source}: road: the profile reaches {np.max(np.abs(z)):.3g} m; the rig's piston "
                           f"moves at most {MAX_ROAD_DISPLACEMENT} m")
-    if sc.actuator.kind != "ideal":
-        import actuators
+    if sc.actuator.dynamic:
         try:
             model = actuators.load(sc.actuator.kind, sc.actuator.param_set, **sc.actuator.params)
         except (ValueError, TypeError) as exc:
@@ -373,8 +391,11 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
                 errors.append(
                     f"{source}: sim.timestep: the {model.name} actuator needs a physics timestep <= "
                     f"{model.recommended_timestep:.3g} s for RK4 to stay stable (got {sc.sim.timestep:g} s)")
-            if sc.force_loop.compensation == "flow" and model.name != "hydraulic":
-                errors.append(f"{source}: force_loop.compensation: \"flow\" applies to the hydraulic strut only")
+            if sc.force_loop.compensation == "flow" and not model.supports_flow_feedforward:
+                errors.append(f"{source}: {flow_refusal(model)}")
+    elif "force_loop" in sc.model_fields_set:
+        errors.append(f"{source}: force_loop: applies to the dynamic actuator models "
+                      f"({', '.join(ActuatorConfig.DYNAMIC)}) only; the {sc.actuator.kind} actuator has no force loop")
     if errors:
         raise ScenarioError(errors)
     sc._base_dir = base_dir

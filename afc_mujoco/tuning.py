@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers.force_loop import ForceLoop, force_scale
-from .scenario import Scenario, parse_scenario
+from .controllers.force_loop import ForceLoop
+from .scenario import ActuatorConfig, Scenario, parse_scenario
 
 __all__ = ["RelayResult", "relay_experiment", "fragment"]
 
@@ -50,7 +50,7 @@ class _Relay:
     scenario uses one (so the experiment sees the loop the PI will close)."""
 
     def __init__(self, model, d, eps, loop_params, dt):
-        self.f_ref = force_scale(model)
+        self.f_ref = model.force_scale
         self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
         self.d, self.eps = d, eps
         self.ff = ForceLoop(loop_params, model, dt)
@@ -76,13 +76,16 @@ def relay_experiment(sc: Scenario, d: float = 0.1, eps: float = 0.005, settle: f
     replaced by a constant force reference ``bias`` [N])."""
     from .simulation import simulate_run
 
+    if not sc.actuator.dynamic:
+        raise ValueError("tune-force needs a dynamic actuator model ([actuator] kind: "
+                         f"{', '.join(ActuatorConfig.DYNAMIC)})")
     raw = sc.model_dump(mode="json")
+    # only the actuator keys the file set: the others do not apply to its kind
+    raw["actuator"] = sc.actuator.model_dump(mode="json", exclude_unset=True)
     raw["duration"] = duration
     raw["controllers"] = [{"kind": "force_reference", "amplitude": 0.0, "bias": bias, "name": "relay"}]
     raw["output"] = {"record": False, "figures": False, "timeseries": "csv"}
     exp = parse_scenario(raw, source=sc._source, base_dir=sc._base_dir)
-    if exp.actuator.kind == "ideal":
-        raise ValueError("tune-force needs a hydraulic or pneumatic actuator ([actuator] kind)")
     holder = {}
 
     def factory(model):

@@ -81,3 +81,77 @@ def test_actuator_states_integrate_with_the_mechanics(make_scenario, kind):
     assert rms > 50.0  # the strut really works
     assert np.sqrt(np.mean((ts["f_act"] - f_ref) ** 2)) <= 0.01 * rms
     assert np.max(np.abs(ts["z_s"] - y_ref[:, 0])) <= 1e-5
+
+
+# ---- kinds from the registry; options that do not apply are refused ----------
+
+SIM = {"timestep": 0.0005, "control_timestep": 0.001}  # stable for every dynamic model
+
+
+def _refusal(make_scenario, **top):
+    from afc_mujoco.scenario import ScenarioError
+    with pytest.raises(ScenarioError) as exc:
+        make_scenario(controllers=[{"kind": "pid_afc"}], **top)
+    assert len(exc.value.messages) == 1
+    return exc.value.messages[0]
+
+
+def test_actuator_kinds_come_from_the_registry():
+    from afc_mujoco import actuation
+    from afc_mujoco.scenario import ActuatorConfig
+    assert set(ActuatorConfig.KINDS) == set(actuators.MODELS) | {"ideal"}
+    assert set(actuation.ADAPTERS) == set(actuators.MODELS) | {"none", "ideal"}
+    for kind in ActuatorConfig.DYNAMIC:
+        adapter = actuation.make_adapter(kind, param_set=None, params={})
+        assert isinstance(adapter, actuation.ModelStrut) and adapter.model.name == kind
+    assert isinstance(actuation.make_adapter("ideal", tau=0.01), actuation.IdealForce)
+    with pytest.raises(ValueError, match="unknown actuator kind"):
+        actuation.make_adapter("magnetic")
+
+
+def test_force_loop_with_the_ideal_actuator_is_refused(make_scenario):
+    msg = _refusal(make_scenario, actuator={"kind": "ideal"}, force_loop={"kp": 2.0})
+    assert "force_loop" in msg and "ideal" in msg and "\n" not in msg
+    # even at its default values: the table does nothing for the ideal strut
+    assert "force_loop" in _refusal(make_scenario, force_loop={})
+
+
+@pytest.mark.parametrize("actuator,key", [
+    ({"kind": "hydraulic", "tau": 0.01}, "tau"),
+    ({"kind": "pneumatic", "tau": 0.0}, "tau"),
+    ({"kind": "ideal", "param_set": "default"}, "param_set"),
+    ({"kind": "ideal", "params": {}}, "params"),
+    ({"params": {"supply_pressure": 1e6}}, "params"),
+])
+def test_actuator_keys_of_another_kind_are_refused(make_scenario, actuator, key):
+    msg = _refusal(make_scenario, actuator=actuator, sim=SIM)
+    assert "actuator" in msg and key in msg
+
+
+def test_actuator_keys_of_the_kind_act(make_scenario):
+    from afc_mujoco import actuation
+    sc = make_scenario(actuator={"kind": "hydraulic", "param_set": "seed_printed",
+                                 "params": {"supply_pressure": 8e6}}, sim=SIM, force_loop={"kp": 0.5})
+    adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
+    assert adapter.model.params.supply_pressure == 8e6
+    assert adapter.model.params.alpha == actuators.load("hydraulic", "seed_printed").params.alpha
+    assert sc.force_loop.kp == 0.5
+    ideal = make_scenario(actuator={"kind": "ideal", "tau": 0.01})
+    assert actuation.make_adapter(ideal.actuator.kind, **ideal.actuator.adapter_args()).tau == 0.01
+
+
+def test_flow_compensation_needs_a_model_with_it(make_scenario):
+    msg = _refusal(make_scenario, actuator={"kind": "pneumatic"}, force_loop={"compensation": "flow"}, sim=SIM)
+    assert "force_loop.compensation" in msg and "pneumatic" in msg
+
+
+def test_supply_factor_scales_the_models_supply_parameter():
+    from afc_mujoco import actuation
+    for kind in ("hydraulic", "pneumatic"):
+        strut = actuation.make_adapter(kind, param_set=None, params={})
+        key = strut.nominal.supply_pressure_param
+        nominal = getattr(strut.nominal.params, key)
+        strut.set_supply_factor(0.5)
+        assert getattr(strut.model.params, key) == nominal * 0.5
+        strut.set_supply_factor(1.0)
+        assert strut.model is strut.nominal

@@ -133,6 +133,55 @@ def test_contract(name):
 
 
 @pytest.mark.parametrize("name", MODELS)
+def test_model_specific_answers_come_from_the_model(name):
+    """What the rig and the force loop ask of a model, the model answers itself."""
+    m = actuators.load(name)
+    assert m.force_scale > 0.0
+    names = [f.name for f in dataclasses.fields(m.params)]
+    assert m.supply_pressure_param is None or m.supply_pressure_param in names
+    reading = m.pressure_force(m.initial_state())
+    assert reading is None or (len(reading) == 3 and reading[1] > 0.0 and reading[2] > 0.0)
+    if m.supports_flow_feedforward:
+        assert m.feedforward_lead > 0.0
+        assert m.flow_feedforward(0.0, 0.0, 1.0) == 0.0
+
+
+def test_force_scales_are_the_loops_normalisation():
+    """F_ref = A P_s (hydraulic), A_a (P_s - P_atm) (pneumatic), f_max (ideal), exactly."""
+    h = actuators.load("hydraulic").params
+    assert actuators.load("hydraulic").force_scale == h.piston_area * h.supply_pressure
+    p = actuators.load("pneumatic").params
+    assert actuators.load("pneumatic").force_scale == \
+        math.pi * p.bore ** 2 / 4.0 * (p.supply_pressure - p.atmospheric_pressure)
+    assert actuators.load("ideal").force_scale == actuators.load("ideal").params.force_max
+
+
+def test_pressure_force_reads_the_chambers_without_friction():
+    h = actuators.load("hydraulic")
+    a = h.params.piston_area
+    assert h.pressure_force([2e6, 1e-3]) == (a * 2e6, a, a)
+    pn = actuators.load("pneumatic", rod_diameter=0.01)
+    f, a_a, a_b = pn.pressure_force([5e5, 3e5, 0.0, 40.0])
+    assert (a_a, a_b) == (pn.area_a, pn.area_b) and a_b < a_a
+    assert f == a_a * 5e5 - a_b * 3e5
+    assert actuators.load("ideal").pressure_force([100.0]) is None
+
+
+@pytest.mark.parametrize("v", [-0.2, 0.05, 0.3])
+def test_hydraulic_flow_feedforward_supplies_the_stroke_flow(v):
+    """At the feed-forward spool opening, the valve flow equals the stroke's A v."""
+    m = actuators.load("hydraulic")
+    q = m.params
+    p_l = 1e6
+    i_ff = m.flow_feedforward(v, p_l * q.piston_area, 1.0)
+    x_v = i_ff * q.valve_gain
+    dp = q.supply_pressure - p_l if x_v >= 0.0 else q.supply_pressure + p_l
+    flow = q.gamma * x_v * math.sqrt(dp)
+    assert flow == pytest.approx(q.alpha * q.piston_area * v, rel=1e-12)
+    assert m.flow_feedforward(v, p_l * q.piston_area, 0.5) == pytest.approx(0.5 * i_ff, rel=1e-15)
+
+
+@pytest.mark.parametrize("name", MODELS)
 @pytest.mark.parametrize("stroke", [-0.02, 0.0, 0.03])
 def test_initial_state_is_zero_force_equilibrium(name, stroke):
     m = actuators.load(name)

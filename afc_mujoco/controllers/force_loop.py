@@ -11,17 +11,19 @@ PI in normalised units (the seed's K_p = 1, K_i = 0.5 for the strut)::
     e_n = (f_cmd - f_act) / F_ref                 F_ref = the model's force scale [N]
     u_n = Kp e_n + Ki ∫ e_n dt + u_ff,n           u = u_max · sat(u_n, ±1)
 
-with F_ref = A P_s for the hydraulic strut (3465 N) and A (P_s - P_atm) for the
-pneumatic cylinder (754 N), u_max the command range (hydraulic: the current
-that fully opens the spool, 63.7 mA; pneumatic: 5 V).  In SI the seed's gains
-are therefore Kp = u_max/F_ref = 1.84e-5 A/N and Ki = 0.5·u_max/F_ref
-= 9.2e-6 A/(N s) on the strut.  Anti-windup: the integral is frozen while
+with F_ref the model's ``force_scale``: A P_s for the hydraulic strut (3465 N),
+A (P_s - P_atm) for the pneumatic cylinder (754 N); u_max the command range
+(hydraulic: the current that fully opens the spool, 63.7 mA; pneumatic: 5 V).
+In SI the seed's gains are therefore Kp = u_max/F_ref = 1.84e-5 A/N and
+Ki = 0.5·u_max/F_ref = 9.2e-6 A/(N s) on the strut.  Anti-windup: the integral is frozen while
 the output saturates in the direction of the error (conditional integration).
 
-Compensation (``compensation = "flow"``, hydraulic only; the practice of
+Compensation (``compensation = "flow"``, for a model with
+``supports_flow_feedforward``, the hydraulic strut; the practice of
 Alleyne & Hedrick 1995 / Chantranuwathana & Peng 1999): the strut's own motion
 draws the flow A(z_s' - z_u') that otherwise turns into a pressure error; the
-feed-forward opens the spool by exactly that flow,
+feed-forward (the model's ``flow_feedforward``) opens the spool by exactly
+that flow,
 
     x_ff = α A v / (γ sqrt(P_s - sgn(v) P_L')),   u_ff = x_ff / k_v,
 
@@ -38,7 +40,7 @@ from pydantic import Field
 
 from .base import ParamsBase
 
-__all__ = ["ForceLoopParams", "ForceLoop", "force_scale"]
+__all__ = ["ForceLoopParams", "ForceLoop", "flow_refusal"]
 
 
 class ForceLoopParams(ParamsBase):
@@ -49,15 +51,10 @@ class ForceLoopParams(ParamsBase):
     flow_gain: float = Field(1.0, ge=0, description="fraction of the stroke flow the feed-forward supplies [-]")
 
 
-def force_scale(model) -> float:
-    """F_ref [N]: the force a fully open valve can hold (model-specific)."""
-    p = model.params
-    if model.name == "hydraulic":
-        return p.piston_area * p.supply_pressure
-    if model.name == "pneumatic":
-        area = math.pi * p.bore ** 2 / 4.0
-        return area * (p.supply_pressure - p.atmospheric_pressure)
-    return max(abs(model.command_range[0]), abs(model.command_range[1]))
+def flow_refusal(model) -> str:
+    """The one-line refusal of ``compensation = "flow"`` for a model without it."""
+    return (f"force_loop.compensation = \"flow\" needs a strut with a flow feed-forward; "
+            f"the {model.name} actuator has none")
 
 
 class ForceLoop:
@@ -67,10 +64,10 @@ class ForceLoop:
         self.p = params
         self.model = model
         self.dt = dt
-        self.f_ref = force_scale(model)
+        self.f_ref = model.force_scale
         self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
-        if params.compensation == "flow" and model.name != "hydraulic":
-            raise ValueError("force_loop.compensation = \"flow\" applies to the hydraulic strut only")
+        if params.compensation == "flow" and not model.supports_flow_feedforward:
+            raise ValueError(flow_refusal(model))
         self.alpha_v = math.exp(-dt / params.tau_v)
         self.reset()
 
@@ -100,14 +97,10 @@ class ForceLoop:
         self.x_prev = x
         if self.p.compensation != "flow":
             return 0.0
-        q = self.model.params
         # Lead by the valve time constant and the loop's sample of delay: the
         # spool reaches the commanded opening ~tau later.
-        v = self.v + (q.valve_time_constant + self.dt) * a_rel
-        p_l = obs["f_act"] / q.piston_area
-        head = q.supply_pressure - math.copysign(p_l, v) if v != 0.0 else q.supply_pressure
-        x_ff = q.alpha * q.piston_area * v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
-        return self.p.flow_gain * x_ff / q.valve_gain / self.u_max
+        v = self.v + (self.model.feedforward_lead + self.dt) * a_rel
+        return self.model.flow_feedforward(v, obs["f_act"], self.p.flow_gain) / self.u_max
 
     def __call__(self, f_cmd: float, obs) -> float:
         e = (f_cmd - obs["f_act"]) / self.f_ref
