@@ -17,15 +17,15 @@ from __future__ import annotations
 
 from typing import Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from .sensors import CHANNELS
+from .strict import Strict
 
 __all__ = ["FaultConfig", "FaultSchedule"]
 
 
-class FaultConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class FaultConfig(Strict):
 
     kind: Literal["sensor_dropout", "sensor_bias", "actuator_loss", "supply_pressure", "payload"]
     start: float = Field(..., ge=0, description="[s]")
@@ -75,9 +75,7 @@ class FaultSchedule:
             elif f.kind == "supply_pressure":
                 self.adapter.set_supply_factor(f.factor if on else 1.0)
             elif f.kind == "payload":
-                m = physics.model.ptr
-                b = m.body("sprung_mass").id
-                m.body_mass[b] += f.mass if on else -f.mass
+                physics.add_body_mass(f.mass if on else -f.mass)
 
     def observe(self, obs: dict) -> dict:
         """Sensor faults on an observation (after sensor and DAQ models)."""

@@ -28,6 +28,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from .rig.contract import BODY, PISTON, WHEEL
+
 __all__ = ["write_recording", "blueprint", "PANELS"]
 
 #: Time-series panels of the default blueprint: (quantity, title with unit).
@@ -39,7 +41,8 @@ PANELS = (
     ("force", "Strut force f_act, command f_cmd [N]"),
 )
 
-_MOVING = {"sprung_mass": "z_s", "wheel": "z_u", "road_piston": "z_r"}
+#: The moving bodies and the trace column of each one's vertical displacement.
+_MOVING = {BODY: "z_s", WHEEL: "z_u", PISTON: "z_r"}
 _RUN_COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14),
                 (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
 

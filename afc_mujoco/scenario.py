@@ -26,6 +26,7 @@ import actuators
 
 from . import assets, roads
 from .errors import ScenarioError
+from .rig.contract import PARAM_NAMES
 from .strict import Strict
 from .controllers import CONTROLLERS
 from .controllers.force_loop import ForceLoopParams, flow_refusal
@@ -74,7 +75,8 @@ class RigConfig(_Strict):
     """The rig: an MJCF scene, a named parameter set and per-parameter overrides."""
 
     mjcf: str = Field("rig.xml", description="scene file: relative to the scenario, or shipped in mjcf/")
-    params: str = Field("alleyne_hedrick", description='named parameter set (mjcf/params/), or "mjcf" to keep the MJCF file\'s own values')
+    param_set: str = Field("alleyne_hedrick", description='named parameter set (mjcf/params/), or "mjcf" to keep '
+                                                          'the MJCF file\'s own values')
     sprung_mass: Optional[PositiveFloat] = Field(None, description="m_s [kg]")
     unsprung_mass: Optional[PositiveFloat] = Field(None, description="m_u [kg]")
     k_s: Optional[float] = Field(None, ge=0, description="suspension stiffness [N/m]")
@@ -82,13 +84,12 @@ class RigConfig(_Strict):
     k_t: Optional[PositiveFloat] = Field(None, description="tyre stiffness [N/m]")
     travel_limit: Optional[PositiveFloat] = Field(None, description="bump stops at +/- this suspension deflection [m]; off if absent")
 
-    def param_set(self) -> str | None:
+    def set_name(self) -> str | None:
         """The set to apply, or None to keep the MJCF's own values."""
-        return None if self.params == "mjcf" else self.params
+        return None if self.param_set == "mjcf" else self.param_set
 
     def overrides(self) -> dict[str, float]:
-        keys = ("sprung_mass", "unsprung_mass", "k_s", "b_s", "k_t", "travel_limit")
-        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        return {k: getattr(self, k) for k in PARAM_NAMES if getattr(self, k) is not None}
 
 
 class ActuatorConfig(_Strict):
@@ -194,6 +195,22 @@ class Scenario(_Strict):
 
     _base_dir: Optional[Path] = PrivateAttr(None)
     _source: str = PrivateAttr("<scenario>")
+    #: Compiled models and the nominal rig (afc_mujoco.build), per scenario.
+    _compiled: dict = PrivateAttr(default_factory=dict)
+    #: Notes for the user (e.g. a key given by its old name).
+    _notes: list = PrivateAttr(default_factory=list)
+
+    def __getstate__(self):
+        # Compiled models stay in their process: a worker compiles its own.
+        state = super().__getstate__()
+        private = dict(state.get("__pydantic_private__") or {})
+        private["_compiled"] = {}
+        return {**state, "__pydantic_private__": private}
+
+    @property
+    def notes(self) -> list[str]:
+        """Notes from validation (e.g. a key given by its old name), one line each."""
+        return list(self._notes)
 
     @model_validator(mode="after")
     def _not_too_long(self):
@@ -343,6 +360,25 @@ def _format_errors(exc: ValidationError, source: str) -> list[str]:
     return lines
 
 
+#: Keys renamed since earlier versions: (table, old, new); the old name is
+#: accepted with a note.
+RENAMED = (("rig", "params", "param_set"),)
+
+
+def _renamed_keys(raw: dict, source: str) -> tuple[dict, list[str]]:
+    notes = []
+    for table, old, new in RENAMED:
+        t = raw.get(table) if isinstance(raw, dict) else None
+        if isinstance(t, dict) and old in t:
+            if new in t:
+                raise ScenarioError([f"{source}: {table}.{old}: give {table}.{new} only ({old} is its old name)"])
+            t = dict(t)
+            t[new] = t.pop(old)
+            raw = {**raw, table: t}
+            notes.append(f"{source}: note: {table}.{old} is now called {table}.{new}")
+    return raw, notes
+
+
 def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None = None) -> Scenario:
     """Validate a raw dict (as read from TOML) into a :class:`Scenario`.
 
@@ -350,21 +386,24 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     libraries: the MJCF exists, the parameter set exists, the road builds (CSV
     tables are read).  Raises :class:`ScenarioError`.
     """
+    raw, notes = _renamed_keys(raw, source)
     try:
         sc = Scenario.model_validate(raw)
     except ValidationError as exc:
         raise ScenarioError(_format_errors(exc, source)) from None
     errors = []
-    from . import rig as _rig
+    from . import build, rig as _rig
+    sc._base_dir = base_dir
+    sc._notes = notes
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, base_dir)
     if not mjcf.is_file():
         errors.append(f"{source}: rig.mjcf: MJCF file not found: {mjcf}")
-    if sc.rig.params != "mjcf" and sc.rig.params not in _rig.param_sets():
-        errors.append(f"{source}: rig.params: unknown parameter set {sc.rig.params!r}; "
+    if sc.rig.param_set != "mjcf" and sc.rig.param_set not in _rig.param_sets():
+        errors.append(f"{source}: rig.param_set: unknown parameter set {sc.rig.param_set!r}; "
                       f"known: {', '.join(_rig.param_sets())}, or \"mjcf\"")
     elif mjcf.is_file():
-        try:
-            _rig.compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides())
+        try:  # the passive run reuses this compiled model
+            build.validate_rig(sc)
         except _rig.RigError as exc:
             errors.append(f"{source}: rig.mjcf: {exc}")
     try:
@@ -398,7 +437,6 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
                       f"({', '.join(ActuatorConfig.DYNAMIC)}) only; the {sc.actuator.kind} actuator has no force loop")
     if errors:
         raise ScenarioError(errors)
-    sc._base_dir = base_dir
     sc._source = source
     return sc
 

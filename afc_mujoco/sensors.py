@@ -31,17 +31,18 @@ import math
 from typing import Literal, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from .rig.contract import SENSORS
+from .strict import Strict
 
 __all__ = ["ChannelConfig", "ForceChannelConfig", "SensorsConfig", "DAQConfig", "SensorModel", "CHANNELS",
            "quantise"]
 
-#: The observed channels, in the order noise is drawn.
-CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_act")
+#: The observed channels, in the order noise is drawn (the rig's sensors).
+CHANNELS = SENSORS
 
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+_Strict = Strict
 
 
 class ChannelConfig(_Strict):

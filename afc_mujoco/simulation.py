@@ -24,15 +24,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from dm_control.rl import control
 
-from . import actuation, metrics as _metrics
-from .controllers import CONTROLLERS, ControlContext, make_controller
-from .controllers.force_loop import ForceLoop
-from .rig import Diverged, RigParams, RigPhysics, compile_rig
-from .scenario import Scenario, make_scenario_road
-from .task import RigTask, TRACE_COLUMNS
-from .sensors import SensorModel
+from . import metrics as _metrics
+from .build import run_parts
+from .controllers import CONTROLLERS
 from .faults import FaultSchedule
-from . import assets
+from .rig import Diverged, RigPhysics
+from .rig.contract import TRACE_COLUMNS
+from .scenario import Scenario, make_scenario_road
+from .sensors import SensorModel
+from .task import RigTask
 
 __all__ = ["simulate", "simulate_run", "Result", "RunResult", "SimulationError"]
 
@@ -63,26 +63,6 @@ class Result:
     reductions: dict = field(default_factory=dict)
 
 
-def _build(sc: Scenario, ctrl_cfg, force_loop=None):
-    cls = CONTROLLERS[ctrl_cfg.kind]
-    if cls.needs_actuator:
-        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
-    else:
-        adapter = actuation.NoStrut()
-    mjcf = assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
-    model = compile_rig(mjcf, sc.rig.param_set(), sc.rig.overrides(), sc.sim.timestep,
-                        sc.sim.integrator, spec_hook=adapter.spec_hook)
-    nominal = RigParams.from_model(compile_rig(mjcf, sc.rig.param_set(), None))
-    ctx = ControlContext(dt=sc.sim.control_timestep, rig=nominal)
-    params = ctrl_cfg.model_dump(exclude={"kind", "name"})
-    controller = make_controller(ctrl_cfg.kind, params, ctx)
-    loop = None
-    if isinstance(adapter, actuation.ModelStrut):
-        loop = force_loop(adapter.model) if force_loop is not None else \
-            ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep)
-    return model, adapter, controller, loop
-
-
 def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     """Run the scenario's controller number ``index``.
 
@@ -92,7 +72,7 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     ctrl_cfg = sc.controllers[index]
     name = ctrl_cfg.name or ctrl_cfg.kind
     t0 = time.perf_counter()
-    model, adapter, controller, loop = _build(sc, ctrl_cfg, force_loop)
+    model, adapter, controller, loop = run_parts(sc, ctrl_cfg, force_loop)
     physics = RigPhysics.from_mj_model(model)
     physics.divergence_limit = sc.sim.divergence_limit
     n = sc.n_control_steps

@@ -2,15 +2,16 @@
      unsprung mass (wheel) on vertical slides, suspension spring and damper
      between them, the active strut in parallel, and the sensors.
 
-     Units: SI (m, kg, N, s).  Default values are the `alleyne_hedrick` set
-     (seed chapters 2-6, table of chapter 5); mjcf/params/*.toml override them
-     by name when a scenario loads the rig.  Every value and its source is in
-     mjcf/README.md.
+     Units: SI (m, kg, N, s).  The masses, stiffnesses and damping here ARE
+     the `alleyne_hedrick` set (Alleyne & Hedrick 1995; seed chapters 2-6,
+     table of chapter 5): mjcf/params/alleyne_hedrick.toml reads them from this
+     file, the other sets of mjcf/params/ override them by name when a
+     scenario loads the rig.  Every value and its source is in mjcf/README.md.
 
      Coordinates: each slide's qpos is the displacement from the LOADED STATIC
      EQUILIBRIUM [m] (the seed measures z_s, z_u from it).  The spring rest
      lengths that make qpos = 0 the equilibrium are computed from the compiled
-     masses, stiffnesses and gravity when the rig loads (afc_mujoco/rig.py), so
+     masses, stiffnesses and gravity when the rig loads (afc_mujoco/rig/model.py), so
      editing a mass here keeps the equilibrium at zero. -->
 <mujoco model="quarter_car">
   <compiler angle="radian" inertiafromgeom="false"/>
@@ -25,7 +26,7 @@
   </default>
 
   <worldbody>
-    <!-- Sprung mass m_s [kg]: the car body quarter. -->
+    <!-- Sprung mass m_s [kg]: the car body quarter (290 kg, Alleyne & Hedrick 1995). -->
     <body name="sprung_mass" pos="0 0 0.78" childclass="rig">
       <joint name="body_z"/>
       <inertial pos="0 0 0" mass="290" diaginertia="10 10 10"/>
@@ -36,7 +37,7 @@
       <site name="strut_top" pos="0.12 0 -0.08"/>
     </body>
 
-    <!-- Unsprung mass m_u [kg]: wheel, hub and half the suspension links. -->
+    <!-- Unsprung mass m_u [kg]: wheel, hub and half the suspension links (59 kg, Alleyne & Hedrick 1995). -->
     <body name="wheel" pos="0 0 0.30" childclass="rig">
       <joint name="wheel_z"/>
       <inertial pos="0 0 0" mass="59" diaginertia="1 1 1"/>
@@ -52,7 +53,8 @@
   <tendon>
     <!-- Suspension: length = z_s - z_u [m] (the suspension deflection; an LVDT
          between body and wheel reads it).  Spring k_s [N/m] and damper
-         b_s [N s/m] act along it.  springlength (rest length) is set at load
+         b_s [N s/m] act along it (16 812 N/m and 1 000 N s/m, Alleyne &
+         Hedrick 1995; the seed prints b_s in "N/m/sec").  springlength (rest length) is set at load
          time so that qpos = 0 is the static equilibrium.  Bump stops
          (travel_limit) are a tendon range, off by default. -->
     <!-- Bump stops: a stiff limit constraint (time constant 4 ms, critically

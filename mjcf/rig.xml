@@ -53,7 +53,8 @@
          z_u - z_r).  springlength="L0 1000" is a dead band: the spring pushes
          with k_t (L0 - length) while compressed (length < L0) and exactly zero
          once the wheel lifts off (length >= L0).  L0 = static tyre compression,
-         set at load time from (m_s + m_u) g / k_t. -->
+         set at load time from (m_s + m_u) g / k_t.  k_t = 190 000 N/m (Alleyne
+         & Hedrick 1995, printed k_u in the seed). -->
     <fixed name="tyre" stiffness="190000" springlength="0 1000">
       <joint joint="wheel_z" coef="1"/>
       <joint joint="road_z" coef="-1"/>

@@ -23,7 +23,7 @@ GOOD = textwrap.dedent("""
     """)
 
 KEYS = ["name", "duration", "seed", "description", "sim.timestep", "sim.control_timestep", "sim.integrator",
-        "rig.params", "rig.mjcf", "rig.sprung_mass", "rig.k_s", "rig.travel_limit", "road.kind", "road.height",
+        "rig.param_set", "rig.mjcf", "rig.sprung_mass", "rig.k_s", "rig.travel_limit", "road.kind", "road.height",
         "road.start", "road.rise_time", "road.path", "actuator.kind", "actuator.tau", "actuator.params",
         "controllers.0.kind", "controllers.1.kind", "controllers.pid_afc.pid.kp", "controllers.1.afc.h_gain",
         "controllers.pid_afc.afc.estimator.method", "controllers.7.kind", "force_loop.kp", "sensors.body_acc.bias",

@@ -162,7 +162,7 @@ def test_shipped_study_validates_with_the_chapters_rig():
     assert study.pso.n_particles == 50 and study.pso.c1 == study.pso.c2 == 1.25 and study.pso.w == 0.35
     assert len(study.training.seeds) >= 5
     for sc in study.scenarios:
-        assert sc.rig.params == "utm_rig" and sc.rig.sprung_mass == 150.0 and sc.rig.unsprung_mass == 35.0
+        assert sc.rig.param_set == "utm_rig" and sc.rig.sprung_mass == 150.0 and sc.rig.unsprung_mass == 35.0
         assert sc.rig.k_t is None                       # the set's tyre
         assert [c.kind for c in sc.controllers] == ["passive"]
     assert MLP((3, study.network.hidden, 2), np.random.default_rng(0)).n_weights == 20

@@ -1,6 +1,5 @@
 """The MuJoCo rig against an independent solution of the seed's eq. (1)."""
 
-import tomllib
 
 import mujoco
 import numpy as np
@@ -19,9 +18,17 @@ ROADS = {
 }
 
 
+#: The published values of each set (an independent copy for the reference
+#: solutions): Alleyne & Hedrick (1995) and the seed's chapter 7, Table 1.
+PUBLISHED = {
+    "alleyne_hedrick": {"sprung_mass": 290.0, "unsprung_mass": 59.0, "k_s": 16812.0, "b_s": 1000.0,
+                        "k_t": 190000.0},
+    "utm_rig": {"sprung_mass": 170.0, "unsprung_mass": 25.0, "k_s": 10520.0, "b_s": 1130.0, "k_t": 86240.0},
+}
+
+
 def _param_file(name):
-    with open(assets.mjcf_dir() / "params" / f"{name}.toml", "rb") as f:
-        return tomllib.load(f)
+    return PUBLISHED[name]
 
 
 @pytest.mark.parametrize("param_set", PARAM_SETS)
@@ -106,13 +113,21 @@ def test_qpos_zero_is_the_loaded_static_equilibrium(param_set):
         assert getattr(p, k) == ref[k]
 
 
-def test_mjcf_defaults_are_the_alleyne_hedrick_set():
-    """The MJCF's own values are the default parameter set (kept equal)."""
-    model = rig.compile_rig(param_set=None)
-    p = rig.RigParams.from_model(model)
-    ref = _param_file("alleyne_hedrick")
-    for k in ref:
-        assert getattr(p, k) == ref[k], k
+def test_alleyne_hedrick_set_is_read_from_the_mjcf(tmp_path):
+    """The `alleyne_hedrick` values live in mjcf/ only: the set reads them from
+    the shipped scene, equal to the values Alleyne & Hedrick (1995) print."""
+    assert rig.load_param_set("alleyne_hedrick") == {
+        "sprung_mass": 290.0, "unsprung_mass": 59.0, "k_s": 16812.0, "b_s": 1000.0, "k_t": 190000.0}
+    # ... and applies them to another scene: a copy of the rig with other masses.
+    mjcf = assets.mjcf_dir()
+    for name in ("rig.xml", "quarter_car.xml"):
+        text = (mjcf / name).read_text()
+        if name == "quarter_car.xml":
+            text = text.replace('mass="290"', 'mass="111"')
+        (tmp_path / name).write_text(text)
+    own = rig.RigParams.from_model(rig.compile_rig(tmp_path / "rig.xml", param_set=None))
+    ah = rig.RigParams.from_model(rig.compile_rig(tmp_path / "rig.xml", param_set="alleyne_hedrick"))
+    assert own.sprung_mass == 111.0 and ah.sprung_mass == 290.0
 
 
 def test_travel_limit_is_a_bump_stop(make_scenario):

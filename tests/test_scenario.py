@@ -37,7 +37,7 @@ BAD = [
      ["sim", "whole multiple"]),
     ("unknown road kind", GOOD.replace('kind = "step"', 'kind = "cobbles"'), [], ["road", "cobbles"]),
     ("unknown controller kind", GOOD.replace('kind = "passive"', 'kind = "magic"'), [], ["controllers.0", "magic"]),
-    ("unknown parameter set", GOOD + '\n[rig]\nparams = "my_car"\n', [], ["rig.params", "my_car"]),
+    ("unknown parameter set", GOOD + '\n[rig]\nparam_set = "my_car"\n', [], ["rig.param_set", "my_car"]),
     ("bad override key", GOOD, ["rig.mass=3"], ["rig.mass", "unknown key"]),
     ("bad override value", GOOD, ["duration=-1"], ["duration", "greater than 0"]),
     ("override without =", GOOD, ["duration"], ["duration", "key=value"]),

@@ -15,6 +15,7 @@ the body), tyre ``L0 = (m_s + m_u) g / k_t`` (the tyre carries both).
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from pathlib import Path
 from typing import Mapping
@@ -37,17 +38,36 @@ def param_sets() -> list[str]:
     return sorted(p.stem for p in (assets.mjcf_dir() / "params").glob("*.toml"))
 
 
+#: Key of a parameter file whose values are those of a shipped scene file
+#: (e.g. ``from_mjcf = "rig.xml"``): the values then live in the MJCF only.
+FROM_MJCF = "from_mjcf"
+
+
 def load_param_set(name: str) -> dict[str, float]:
-    """Read a named parameter set; raises :class:`RigError` for an unknown name."""
+    """Read a named parameter set; raises :class:`RigError` for an unknown name.
+
+    A file with ``from_mjcf = "<scene>.xml"`` takes its masses, stiffnesses and
+    damping from that shipped scene's own values (one place for them)."""
     path = assets.mjcf_dir() / "params" / f"{name}.toml"
     if not path.is_file():
         raise RigError(f"unknown parameter set {name!r}; known: {', '.join(param_sets())}")
     with path.open("rb") as f:
         values = tomllib.load(f)
-    unknown = set(values) - set(PARAM_NAMES)
+    unknown = set(values) - set(PARAM_NAMES) - {FROM_MJCF}
     if unknown:
         raise RigError(f"{path}: unknown parameter(s) {sorted(unknown)}; allowed: {PARAM_NAMES}")
+    if FROM_MJCF in values:
+        scene = values.pop(FROM_MJCF)
+        values = {**_mjcf_values(str(scene)), **values}
     return values
+
+
+@functools.lru_cache(maxsize=None)
+def _mjcf_values(scene: str) -> dict[str, float]:
+    from .contract import RigParams
+    p = RigParams.from_model(set_equilibrium(build_spec(assets.mjcf_dir() / scene)))
+    return {"sprung_mass": p.sprung_mass, "unsprung_mass": p.unsprung_mass, "k_s": p.k_s, "b_s": p.b_s,
+            "k_t": p.k_t}
 
 
 def _check_param(key: str, value) -> None:

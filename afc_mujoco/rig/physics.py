@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import Physics, wrapper
 
-from .contract import (ACCELEROMETERS, BODY_Z, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
+from .contract import (ACCELEROMETERS, BODY, BODY_Z, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
                        SUSPENSION, TYRE, WHEEL_Z, RigParams)
 from .model import RigError
 
@@ -188,6 +188,13 @@ class RigPhysics(Physics):
             raise RigError("road_drive must have gear 1 and road_z no damping")
         # Slide on the world body: the mass matrix row of the piston is diagonal.
         return drive, float(m.body_subtreemass[m.body(PISTON).id] + m.dof_armature[dof])
+
+    # --- faults
+    def add_body_mass(self, delta: float) -> None:
+        """Add ``delta`` [kg] to the sprung mass (a payload put on or taken off);
+        this run's model only (the compiled model is copied per run)."""
+        m = self.model.ptr
+        m.body_mass[m.body(BODY).id] += delta
 
     # --- the strut
     def strut_id(self) -> int:

@@ -1,0 +1,86 @@
+"""From a validated scenario to the parts of one run, compiling each rig once.
+
+A scenario's runs share their compiled models: validation compiles the rig
+(the passive run's model), the nominal rig the controllers are designed for
+is compiled once per scenario, and the runs with a strut share one model per
+actuator configuration.  Each run gets its own *copy* of the model (a fault
+such as a payload changes the model it runs on), so sharing never couples runs.
+
+The cache lives on the scenario object (a private attribute, dropped when a
+scenario is pickled to a worker) and is keyed by everything the compile
+depends on: MJCF path, parameter set, overrides, timestep, integrator and the
+actuator's structure.
+"""
+
+from __future__ import annotations
+
+import copy
+
+from . import actuation, assets
+from .controllers import CONTROLLERS, ControlContext, make_controller
+from .controllers.force_loop import ForceLoop
+from .rig import RigParams, compile_rig
+
+__all__ = ["nominal_rig", "plant_model", "run_parts", "PASSIVE"]
+
+#: Structure key of the passive run (no strut force).
+PASSIVE = ("none",)
+
+
+def _cache(sc) -> dict:
+    return sc._compiled
+
+
+def _mjcf(sc):
+    return assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
+
+
+def nominal_rig(sc) -> RigParams:
+    """The rig the controllers are designed for: the scenario's MJCF and
+    parameter set *without* its overrides (compiled once per scenario)."""
+    key = ("nominal", str(_mjcf(sc)), sc.rig.set_name())
+    cache = _cache(sc)
+    if key not in cache:
+        cache[key] = RigParams.from_model(compile_rig(_mjcf(sc), sc.rig.set_name(), None))
+    return cache[key]
+
+
+def _structure(sc, needs_actuator: bool) -> tuple:
+    return (("strut", sc.actuator.model_dump_json()) if needs_actuator else PASSIVE)
+
+
+def plant_model(sc, adapter, structure: tuple):
+    """A private copy of the simulated rig (overrides applied) compiled with
+    ``adapter``'s spec hook; compiled once per scenario and ``structure``."""
+    key = ("plant", str(_mjcf(sc)), sc.rig.set_name(), tuple(sorted(sc.rig.overrides().items())),
+           sc.sim.timestep, sc.sim.integrator, structure)
+    cache = _cache(sc)
+    if key not in cache:
+        cache[key] = compile_rig(_mjcf(sc), sc.rig.set_name(), sc.rig.overrides(), sc.sim.timestep,
+                                 sc.sim.integrator, spec_hook=adapter.spec_hook)
+    return copy.copy(cache[key])
+
+
+def validate_rig(sc) -> None:
+    """Compile the passive rig (raises ``RigError``); the passive run reuses it."""
+    plant_model(sc, actuation.NoStrut(), PASSIVE)
+
+
+def run_parts(sc, ctrl_cfg, force_loop=None):
+    """(model, adapter, controller, force loop or None) of one run.
+
+    force_loop: optional factory ``model -> loop`` replacing the scenario's."""
+    cls = CONTROLLERS[ctrl_cfg.kind]
+    if cls.needs_actuator:
+        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
+    else:
+        adapter = actuation.NoStrut()
+    model = plant_model(sc, adapter, _structure(sc, cls.needs_actuator))
+    ctx = ControlContext(dt=sc.sim.control_timestep, rig=nominal_rig(sc))
+    params = ctrl_cfg.model_dump(exclude={"kind", "name"})
+    controller = make_controller(ctrl_cfg.kind, params, ctx)
+    loop = None
+    if isinstance(adapter, actuation.ModelStrut):
+        loop = force_loop(adapter.model) if force_loop is not None else \
+            ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep)
+    return model, adapter, controller, loop
