@@ -172,6 +172,8 @@ def _controller_model(kind: str, cls) -> type[BaseModel]:
 
 
 _CONTROLLER_MODELS = {k: _controller_model(k, c) for k, c in CONTROLLERS.items()}
+# The generated models are module attributes, so a Scenario pickles (to a worker).
+globals().update({m.__name__: m for m in (*_ROAD_MODELS.values(), *_CONTROLLER_MODELS.values())})
 ControllerConfig = Annotated[Union[tuple(_CONTROLLER_MODELS.values())], Field(discriminator="kind")]
 
 
