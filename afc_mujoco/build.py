@@ -28,11 +28,11 @@ PASSIVE = ("none",)
 
 
 def _cache(sc) -> dict:
-    return sc._compiled
+    return sc.compiled
 
 
 def _mjcf(sc):
-    return assets.resolve_mjcf(sc.rig.mjcf, sc._base_dir)
+    return assets.resolve_mjcf(sc.rig.mjcf, sc.base_dir)
 
 
 def nominal_rig(sc) -> RigParams:

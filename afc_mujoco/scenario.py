@@ -210,6 +210,21 @@ class Scenario(_Strict):
         return {**state, "__pydantic_private__": private}
 
     @property
+    def base_dir(self) -> Path | None:
+        """Folder that relative paths of the scenario (MJCF, road tables) start from."""
+        return self._base_dir
+
+    @property
+    def source(self) -> str:
+        """Where the scenario came from (its file, or ``<scenario>``)."""
+        return self._source
+
+    @property
+    def compiled(self) -> dict:
+        """This scenario's compiled models (kept by :mod:`afc_mujoco.build`)."""
+        return self._compiled
+
+    @property
     def notes(self) -> list[str]:
         """Notes from validation (e.g. a key given by its old name), one line each."""
         return list(self._notes)
@@ -454,7 +469,7 @@ def _road_params(sc: Scenario, base_dir: Path | None) -> dict:
 
 def make_scenario_road(sc: Scenario):
     """The road profile object of a validated scenario."""
-    return roads.make_road(sc.road.kind, _road_params(sc, sc._base_dir), seed=sc.road_seed())
+    return roads.make_road(sc.road.kind, _road_params(sc, sc.base_dir), seed=sc.road_seed())
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:

@@ -17,6 +17,7 @@ FAULTS = {
 AFC_SCHEMES = sorted(k for k in CONTROLLERS if "afc" in k)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", list(FAULTS))
 @pytest.mark.parametrize("scheme", AFC_SCHEMES)
 def test_afc_schemes_survive_every_fault_and_degrade_towards_passive(make_scenario, fault, scheme):

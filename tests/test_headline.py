@@ -22,6 +22,7 @@ def _reductions(name):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["headline_hydraulic_sine_1p5hz_3p5cm", "headline_hydraulic_sine_0p8hz_1p25cm"])
 def test_afc_schemes_meet_the_headline_on_the_seed_sines(name):
     """>= 70 % reduction against passive and >= 50 % against PID, RMS body
@@ -40,6 +41,7 @@ def test_afc_schemes_meet_the_headline_on_the_4cm_bump():
         assert vs_passive >= 70.0 and vs_pid >= 50.0, (scheme, key, vs_passive, vs_pid)
 
 
+@pytest.mark.slow
 def test_hydraulic_force_tracking_targets():
     """Body free, road still: RMS error <= 10 % on the 1.5 Hz +-1 kN sine and
     <= 20 % on the 0.5-10 Hz chirp (measured 4.6 % and 15.7 %), phase lag at 1
@@ -52,6 +54,7 @@ def test_hydraulic_force_tracking_targets():
     assert abs(chirp["force_phase_lag_1hz"]) < 10 and abs(chirp["force_phase_lag_5hz"]) < 10
 
 
+@pytest.mark.slow
 def test_pneumatic_force_tracking():
     """The laboratory rig's cylinder, +-300 N: the sine within 5 % and the chirp
     within 20 % (measured 0.8 % and 8.3 %)."""

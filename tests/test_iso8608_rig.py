@@ -7,6 +7,7 @@ from afc_mujoco import linear
 from afc_mujoco.simulation import simulate_run
 
 
+@pytest.mark.slow
 def test_passive_rig_on_class_c_matches_the_closed_form(make_scenario):
     """alleyne_hedrick on class C at 20 m/s, 120 s: RMS body acceleration within
     10 % of the linear model's PSD integral, suspension travel and dynamic tyre

@@ -23,6 +23,7 @@ def test_golden_file_covers_every_case():
     assert set(GOLDEN) == set(regenerate.CASES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(regenerate.CASES))
 def test_metrics_match_the_golden_values(case):
     got = regenerate.compute(case)

@@ -31,6 +31,7 @@ def _param_file(name):
     return PUBLISHED[name]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("param_set", PARAM_SETS)
 @pytest.mark.parametrize("road", list(ROADS))
 def test_passive_rig_matches_independent_solution(make_scenario, param_set, road):

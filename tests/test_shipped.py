@@ -13,6 +13,7 @@ from afc_mujoco.simulation import simulate
 SHIPPED = assets.shipped_scenarios()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SHIPPED, ids=[str(p.relative_to(assets.scenarios_dir())) for p in SHIPPED])
 def test_shipped_scenario_runs_finite_and_deterministic(path):
     sc = load_scenario(path)
