@@ -1,0 +1,111 @@
+"""Roads from a table: a CSV file of t [s], z_r [m] through a rest-to-rest quintic spline."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import MISSING, dataclass
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import BSpline, make_interp_spline
+
+from .base import Array, Road, RoadError, _param, _private, register_road
+
+__all__ = ["CsvRoad"]
+
+
+def _rest_spline(tau: Array, z: Array) -> tuple[BSpline, BSpline, BSpline]:
+    """Quintic interpolating spline with ż = z̈ = 0 at both ends, and its two derivatives.
+
+    Quintic, not cubic: a cubic spline can clamp only ż at an end, so z̈ would jump
+    where the road starts and ends; with both held at 0 the road is C² throughout.
+    """
+    rest = [(1, 0.0), (2, 0.0)]
+    spline = make_interp_spline(tau, z, k=5, bc_type=(rest, rest))
+    return spline, spline.derivative(1), spline.derivative(2)
+
+
+def _spline_eval(splines, tau: Array, end: float, hold: float):
+    """Evaluate a rest-to-rest spline on [0, end]; zero before, ``hold`` [m] after."""
+    spline, d1, d2 = splines
+    x = np.clip(tau, 0.0, end)
+    z, zd, zdd = spline(x), d1(x), d2(x)
+    inside = (tau >= 0.0) & (tau <= end)
+    z = np.where(tau < 0.0, 0.0, np.where(tau > end, hold, z))
+    return z, np.where(inside, zd, 0.0), np.where(inside, zdd, 0.0)
+
+
+@register_road("csv")
+@dataclass(frozen=True)
+class CsvRoad(Road):
+    """Road read from a CSV file with columns ``t`` [s] and ``z_r`` [m].
+
+    Lines starting with '#' are comments; the first other line is the header;
+    further columns are ignored.  Interpolated by a quintic spline through every
+    row with ż = z̈ = 0 at the first and last row (``make_interp_spline(k=5)``), so
+    z, ż, z̈ are the spline's and the road is C² where it starts and ends; z is
+    held at its last value after the file ends.  The file's first z_r must be 0
+    (the rig starts at equilibrium).  The road is zero before ``start`` plus the
+    file's first t.  A relative path is taken from the current directory (the
+    scenario layer resolves it against the scenario's folder).
+    """
+
+    path: str = _param(MISSING, "", "CSV file with columns t [s], z_r [m]", type_="path")
+    start: float = _param(0.0, "s", "time shift added to the file's t", low=0.0)
+    _splines: Any = _private()
+    _t0: float = _private()
+    _end: float = _private()
+    _hold: float = _private()
+
+    def _validate(self):
+        t, z = _read_csv(self.path)
+        for name, value in [("_splines", _rest_spline(t - t[0], z)), ("_t0", float(t[0])),
+                            ("_end", float(t[-1] - t[0])), ("_hold", float(z[-1]))]:
+            object.__setattr__(self, name, value)
+
+    def _eval(self, t):
+        return _spline_eval(self._splines, t - self.start - self._t0, self._end, self._hold)
+
+
+def _read_csv(path: str) -> tuple[Array, Array]:
+    """Parse and check a road file; every error names the file and the line."""
+    def fail(msg: str) -> RoadError:
+        return RoadError(f"road 'csv': {path}: {msg}")
+
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            lines = list(enumerate(csv.reader(fh), start=1))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"cannot read: {exc}") from exc
+    lines = [(n, row) for n, row in lines if row and "".join(row).strip() and not row[0].lstrip().startswith("#")]
+    if not lines:
+        raise fail("empty file (need a header 't,z_r' and at least 2 rows)")
+    header_line, header = lines[0]
+    names = [h.strip() for h in header]
+    missing = [c for c in ("t", "z_r") if c not in names]
+    if missing:
+        raise fail(f"line {header_line}: missing column(s) {', '.join(repr(c) for c in missing)}; "
+                   f"the header has {names}")
+    it, iz = names.index("t"), names.index("z_r")
+    t, z = [], []
+    for n, row in lines[1:]:
+        if len(row) < len(names):
+            raise fail(f"line {n}: {len(row)} field(s), the header has {len(names)}")
+        for col, idx, out in (("t", it, t), ("z_r", iz, z)):
+            try:
+                value = float(row[idx])
+            except ValueError:
+                raise fail(f"line {n}: {col} = {row[idx].strip()!r} is not a number") from None
+            if not math.isfinite(value):
+                raise fail(f"line {n}: {col} is {row[idx].strip()}")
+            out.append(value)
+        if len(t) >= 2 and t[-1] <= t[-2]:
+            raise fail(f"line {n}: t = {t[-1]:g} s is not greater than the previous t = {t[-2]:g} s "
+                       "(time must be strictly increasing)")
+    if len(t) < 2:
+        raise fail(f"{len(t)} data row(s); need at least 2")
+    if abs(z[0]) > 1e-9:
+        raise fail(f"line {lines[1][0]}: the first z_r is {z[0]:g} m; it must be 0 (the rig starts "
+                   "at equilibrium on a level road) — subtract it from the column")
+    return np.array(t), np.array(z)
