@@ -35,6 +35,12 @@ __all__ = [
     "modes",
     "road_psd_temporal",
     "iso8608_response_rms",
+    "REL_STATES",
+    "REL_INPUTS",
+    "REL_OUTPUTS",
+    "relative_state_space",
+    "as_statespace",
+    "road_velocity_psd",
 ]
 
 G = 9.81  # gravitational acceleration [m/s²] used for the static tyre load
@@ -193,3 +199,59 @@ def iso8608_response_rms(params: QuarterCar | Mapping[str, float], road_class_gd
         out[f"{key}_rms"] = float(math.sqrt(np.trapezoid(np.abs(h) ** 2 * weight, u)))
     out["dynamic_tyre_load_ratio"] = q.k_t * out["tyre_defl_rms"] / ((q.sprung_mass + q.unsprung_mass) * g)
     return out
+
+
+# The same quarter car in relative coordinates, for control design: the road
+# enters as a velocity (an ISO 8608 road of waviness 2 has a white velocity
+# spectrum, the noise model a Kalman filter or an H∞ design wants), and every
+# state is something a rig's sensors see (deflections) or rates of them.
+REL_STATES = ("susp_defl", "zd_s", "tyre_defl", "zd_u")  # z_s − z_u [m], ż_s [m/s], z_u − z_r [m], ż_u [m/s]
+REL_INPUTS = ("zd_r", "f_act")  # road velocity [m/s], actuator force [N]
+REL_OUTPUTS = ("body_acc", "wheel_acc", "susp_defl", "tyre_defl")  # [m/s², m/s², m, m]
+
+
+def relative_state_space(params: QuarterCar | Mapping[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                          np.ndarray]:
+    """(A, B, C, D) of eq. (1) with x = REL_STATES, u = REL_INPUTS, y = REL_OUTPUTS (SI).
+
+    A has the eigenvalues of :func:`state_space`'s A (a change of coordinates
+    with z_r = 0); A is nonsingular, so a constant road velocity gives a
+    constant tyre and suspension deflection, not a drift.
+    """
+    q = _qc(params)
+    ms, mu, ks, bs, kt = q.sprung_mass, q.unsprung_mass, q.k_s, q.b_s, q.k_t
+    A = np.array([
+        [0.0, 1.0, 0.0, -1.0],
+        [-ks / ms, -bs / ms, 0.0, bs / ms],
+        [0.0, 0.0, 0.0, 1.0],
+        [ks / mu, bs / mu, -kt / mu, -bs / mu],
+    ])
+    B = np.array([
+        [0.0, 0.0],
+        [0.0, 1.0 / ms],
+        [-1.0, 0.0],
+        [0.0, -1.0 / mu],
+    ])
+    C = np.array([A[1], A[3], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    D = np.array([[0.0, 1.0 / ms], [0.0, -1.0 / mu], [0.0, 0.0], [0.0, 0.0]])
+    return A, B, C, D
+
+
+def as_statespace(params: QuarterCar | Mapping[str, float]):
+    """:func:`relative_state_space` as a python-control ``StateSpace`` with
+    named states, inputs and outputs (continuous time)."""
+    import control  # imported here: only the model-based designs need it
+
+    return control.ss(*relative_state_space(params), states=list(REL_STATES), inputs=list(REL_INPUTS),
+                      outputs=list(REL_OUTPUTS), name="quarter_car")
+
+
+def road_velocity_psd(gd_n0: float, speed: float, n0: float = 0.1) -> float:
+    """One-sided PSD of ż_r [(m/s)²/Hz] of an ISO 8608 road of waviness 2.
+
+    G_ż(f) = (2πf)² G_z(f) = (2π n0)² Gd(n0) v, flat in f.  gd_n0: Gd(n0) [m³];
+    speed: v [m/s]; n0 [cycles/m].
+    """
+    if not (gd_n0 > 0 and speed > 0 and n0 > 0):
+        raise ValueError(f"road_velocity_psd: need Gd(n0) > 0, speed > 0, n0 > 0; got {gd_n0}, {speed}, {n0}")
+    return (2.0 * math.pi * n0) ** 2 * gd_n0 * speed
