@@ -7,7 +7,7 @@ In one run, on this machine:
   * project -- ``simulate()`` of a PID-AFC run with the hydraulic strut:
                dm_control loop at 1 kHz, the strut's ODEs integrated by RK4 at
                every stage through the MuJoCo callbacks, force loop, trace;
-and prints the ratio.  Target (issue "Actuators"): <= 3x.
+and prints the ratio (target: <= 3x).
 
     python benchmarks/bench_hydraulic.py [--repeat 3]
 """

@@ -388,3 +388,37 @@ def test_iso8608_spline_matches_the_ideal_cosine_sum():
     ideal = (np.cos(arg) @ amp, -(np.sin(arg) * w) @ amp, -(np.cos(arg) * w**2) @ amp)
     for got, want, tol in zip(road(t), ideal, (1e-7, 1e-5, 2e-4)):
         assert np.max(np.abs(got - want)) <= tol * np.sqrt(np.mean(want**2))
+
+
+# ---- registry ------------------------------------------------------------------
+
+def test_kinds_register_in_the_package_import_order():
+    assert list(ROAD_KINDS) == ["bump", "step", "three_bumps", "bang_bang", "pothole", "sine", "square",
+                                "chirp", "csv", "iso8608"]
+    assert all(cls.kind == kind for kind, cls in ROAD_KINDS.items())
+
+
+def test_register_road_adds_a_kind_and_refuses_a_second_one():
+    from dataclasses import dataclass
+
+    from afc_mujoco.roads.base import _param
+
+    @roads.register_road("test_ramp")
+    @dataclass(frozen=True)
+    class Ramp(roads.Road):
+        """z = rate t, for the registry test."""
+
+        rate: float = _param(0.01, "m/s", "slope")
+
+        def _eval(self, t):
+            return self.rate * t, np.full_like(t, self.rate), np.zeros_like(t)
+
+    try:
+        road = make_road("test_ramp", {"rate": 0.02})
+        assert road.kind == "test_ramp" and road(np.array([2.0]))[0][0] == 0.04
+        with pytest.raises(RoadError, match="rate"):
+            make_road("test_ramp", {"rate": "steep"})
+        with pytest.raises(ValueError, match="registered twice"):
+            roads.register_road("test_ramp")(Ramp)
+    finally:
+        del ROAD_KINDS["test_ramp"]
