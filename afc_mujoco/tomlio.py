@@ -3,7 +3,8 @@
 ``read_toml(path)`` turns every way a file can be unreadable into a
 :class:`~afc_mujoco.errors.ScenarioError` naming the file; ``toml_value(v)``
 writes a value back as exact TOML text (floats by ``repr``, so a value passed
-on as ``--set key=<text>`` reaches the scenario bit for bit).
+on as ``--set key=<text>`` reaches the scenario bit for bit); ``toml_document(d)``
+writes a whole table (a scenario a study made) that reads back as ``d``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 
 from .errors import ScenarioError
 
-__all__ = ["read_toml", "toml_value", "toml_key"]
+__all__ = ["read_toml", "toml_value", "toml_key", "toml_document"]
 
 
 def read_toml(path: Path) -> dict:
@@ -52,3 +53,31 @@ def toml_value(v) -> str:
     if isinstance(v, dict):
         return "{ " + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + " }"
     raise ValueError(f"not a TOML value: {v!r}")
+
+
+def toml_document(doc: dict, header: str = "") -> str:
+    """A TOML document of ``doc``: scalars first, then tables, then arrays of tables (whose
+    entries' nested tables are inline).  ``tomllib.loads`` gives ``doc`` back exactly."""
+    lines = [("# " + h if h else "#") for h in header.splitlines()] if header else []
+    scal = {k: v for k, v in doc.items() if not isinstance(v, dict) and not _is_table_array(v)}
+    lines += [f"{toml_key(k)} = {toml_value(v)}" for k, v in scal.items()]
+
+    def table(prefix: str, d: dict):
+        inner = {k: v for k, v in d.items() if not isinstance(v, dict)}
+        lines.extend(["", f"[{prefix}]"] + [f"{toml_key(k)} = {toml_value(v)}" for k, v in inner.items()])
+        for k, v in d.items():
+            if isinstance(v, dict):
+                table(f"{prefix}.{toml_key(k)}", v)
+
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            table(toml_key(k), v)
+    for k, v in doc.items():
+        if _is_table_array(v):
+            for entry in v:
+                lines += ["", f"[[{toml_key(k)}]]"] + [f"{toml_key(a)} = {toml_value(b)}" for a, b in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _is_table_array(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)

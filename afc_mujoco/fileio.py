@@ -1,0 +1,130 @@
+"""Writing output files, once for every command: a run's outputs and every study's.
+
+``atomic_write`` puts a file in place only when it is complete (a temporary
+file of an unpredictable name beside the target, then a rename), so an
+interrupted or failed command never leaves a half-written file.  The figures
+are PNG bytes from matplotlib's Agg back end without the version stamp, so the
+same data give the same bytes; CSV cells write floats by ``repr`` (or a given
+format) and leave missing and NaN values empty; ``versions`` is what every
+manifest records of the software that made it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import secrets
+from importlib import metadata
+from pathlib import Path
+
+from .tomlio import toml_value
+
+__all__ = ["atomic_write", "write_files", "pyplot", "png_bytes", "csv_cell", "csv_text", "json_text",
+           "json_safe", "versions"]
+
+#: Resolution of every figure [dots per inch].
+DPI = 110
+
+
+def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
+    """Write ``data`` (bytes, or text as UTF-8) to ``path`` via a temporary file and a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    text = not isinstance(data, bytes)
+    try:
+        # O_EXCL: never write through a file or link that is already there; 0o666
+        # and the umask give the permissions a plain open() would.
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        with open(fd, "w" if text else "wb", **({"encoding": "utf-8", "newline": ""} if text else {})) as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: leave no half file
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_files(out_dir: str | os.PathLike, files: dict[str, bytes | str]) -> list[Path]:
+    """Write every ``{name: content}`` into ``out_dir`` (made if missing), each atomically, in order."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        atomic_write(out / name, data)
+    return [out / name for name in files]
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the headless Agg back end."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def png_bytes(fig, dpi: int = DPI) -> bytes:
+    """PNG bytes of a figure, which is closed; no software stamp, so equal figures give equal bytes.
+
+    dpi: resolution [dots per inch].
+    """
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def csv_cell(v, float_format: str | None = None) -> str:
+    """Text of one CSV cell: empty for None and NaN, floats by ``repr`` (they read back bit
+    for bit) or by ``float_format`` (e.g. ``".12g"``), booleans, lists and tables as TOML."""
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        if math.isnan(v):
+            return ""
+        return repr(float(v)) if float_format is None else format(v, float_format)
+    if isinstance(v, (bool, list, dict)):
+        return toml_value(v)
+    return str(v)
+
+
+def csv_text(header: list[str], rows, float_format: str | None = None) -> str:
+    """A CSV document (``\\n`` line ends, quoted only where a cell needs it) of ``rows``
+    under ``header``, each cell by :func:`csv_cell`."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow([csv_cell(v, float_format) for v in row])
+    return buf.getvalue()
+
+
+def json_safe(obj):
+    """``obj`` with every non-finite float made None (JSON has no NaN or infinity)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
+def json_text(doc, allow_nan: bool = True) -> str:
+    """``doc`` as indented JSON text ending in a newline."""
+    return json.dumps(doc, indent=2, allow_nan=allow_nan) + "\n"
+
+
+def versions(*extra: str) -> dict[str, str]:
+    """Python's version and those of the packages a result depends on (and of ``extra`` ones)."""
+    out = {"python": platform.python_version()}
+    for pkg in ("afc-mujoco", "mujoco", "dm-control", "rerun-sdk", "numpy", "scipy", *extra):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
