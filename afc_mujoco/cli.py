@@ -43,8 +43,9 @@ def _parser() -> argparse.ArgumentParser:
     tune.add_argument("--hysteresis", type=float, default=0.005, help="relay hysteresis, fraction of F_ref [0.005]")
     tune.add_argument("--duration", type=float, default=2.0, help="experiment length [s] [2]")
 
-    # Studies built on simulate(): each module adds its own subcommand.
-    from . import identify, optimise, sweep, train_fnafc
+    # Studies built on simulate(): each adds its own subcommand.
+    from . import train_fnafc
+    from .studies import identify, optimise, sweep
     for mod in (sweep, identify, optimise, train_fnafc):
         mod.add_cli(sub)
 
@@ -98,7 +99,7 @@ def _cmd_validate(args) -> int:
 def _cmd_tune_force(args) -> int:
     from .scenario import ScenarioError, load_scenario
     from .tuning import fragment, relay_experiment
-    from .outputs import atomic_write
+    from .fileio import atomic_write
     path = _resolve_scenario(args.scenario)
     sc = load_scenario(path, args.overrides)
     if not (0 < args.relay <= 1) or not (0 <= args.hysteresis < 1) or not args.duration > 0:

@@ -38,8 +38,8 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 from afc_mujoco import assets  # noqa: E402
-from afc_mujoco.executors import make_executor, worker_init  # noqa: E402
-from afc_mujoco.sweep import load_sweep, results_csv, results_table, run_sweep  # noqa: E402
+from afc_mujoco.studies.executors import make_executor, worker_init  # noqa: E402
+from afc_mujoco.studies.sweep import load_sweep, results_csv, results_table, run_sweep  # noqa: E402
 
 DEFAULT_SCENARIO = assets.scenarios_dir() / "seed" / "ch7_fig11_sine_1p5hz_3p5cm_alleyne_hedrick.toml"
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afc_mujoco import identify as idf
+from afc_mujoco.studies import identify as idf
 from afc_mujoco.intelligent import MLP
 from afc_mujoco.scenario import ScenarioError
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afc_mujoco import optimise as opt
+from afc_mujoco.studies import optimise as opt
 from afc_mujoco.scenario import ScenarioError, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afc_mujoco.executors import ExecutorError, make_executor
+from afc_mujoco.studies.executors import ExecutorError, make_executor
 from afc_mujoco.scenario import ScenarioError, apply_overrides
-from afc_mujoco.sweep import (CaseTask, add_cli, case_seed, cli_main, load_sweep, results_table, run_case,
-                              run_sweep, shipped_sweeps, write_sweep_outputs)
+from afc_mujoco.studies.sweep import (CaseTask, add_cli, case_seed, cli_main, load_sweep, results_table, run_case,
+                                      run_sweep, shipped_sweeps, write_sweep_outputs)
 from afc_mujoco.tomlio import toml_value as _toml_value
 
 # A 0.5 s scenario with passive + PID-AFC: ~50 ms a case.
@@ -173,8 +173,8 @@ def test_serial_process_pool_and_dask_give_byte_identical_results(tmp_path, caps
 
 
 def test_cases_grouped_per_task_give_the_same_results(tmp_path, monkeypatch):
-    from afc_mujoco import sweep as sweep_mod
-    from afc_mujoco.executors import SerialExecutor
+    from afc_mujoco.studies.sweep import run as sweep_mod
+    from afc_mujoco.studies.executors import SerialExecutor
 
     class Dasky(SerialExecutor):   # a per-task cost worth grouping for, 2 workers
         max_chunk, workers = 8, 2

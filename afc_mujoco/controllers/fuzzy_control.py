@@ -1,10 +1,24 @@
-r"""Adaptive fuzzy controllers of the seed's chapter 5: ``af`` and ``af_afc``.
+r"""Fuzzy controllers of the seed's chapters 2 and 5: ``fl``, ``flafc``, ``af``, ``af_afc``.
 
-Compositions of :mod:`afc_mujoco.intelligent.adaptive_fuzzy` (Wang's adaptive
-Takagi-Sugeno system) and the AFC element of :mod:`.afc`.  Observations only; no
-velocity sensor, so every velocity is a complementary filter
-(:class:`~.velocity.RateEstimator`) of an LVDT and accelerometers.  The Mamdani schemes
-of chapter 2 are :mod:`.fl`.
+Compositions of :mod:`afc_mujoco.intelligent.fuzzy` (Mamdani FL),
+:mod:`afc_mujoco.intelligent.adaptive_fuzzy` (Wang's adaptive Takagi-Sugeno system) and
+the AFC element of :mod:`.afc`.  Observations only; no velocity sensor, so every velocity
+is a complementary filter (:class:`RateEstimator`) of an LVDT and accelerometers.
+
+``fl`` (ch. 2): F = FL(susp_defl, susp_vel), the 7x7 Mamdani controller with its input
+gains ``defl_gain`` [1/m], ``vel_gain`` [s/m] and output gain ``force_gain`` [N]; the
+suspension velocity is the LVDT difference blended with the integrated relative
+acceleration (body_acc - wheel_acc) at ``tau_v``.  The table's small-signal slope is ~1,
+so the defaults (0.15 /m, 1.2 s/m, 800 N: the ch. 2 scenario's) are a damper of ~960 N s/m
+saturating near 750 N with a trace of stiffness (~120 N/m); stiff gains (say 25 /m x
+2000 N = 50 kN/m) limit-cycle at ~40 Hz against the hydraulic force loop's lag.
+
+``flafc`` (ch. 2): the same FL plus the AFC loop, F = FL + H (F_a' - M' a').  M' by the
+chapter's "crude approximation" (``afc.estimator.method = "constant"``) or by its
+"fuzzy logic iterative learning AFC" (``method = "ilc"``, :class:`.afc.IterativeMass`):
+the learning signal is ``ilc_error_rms``, the RMS over each learning iteration of the
+measured error (set value 0 - body LVDT) [m]; M' rises by Phi x that norm per
+iteration and stops at its clip.
 
 ``af`` (ch. 5, AF1): an adaptive TS fuzzy controller on the error e = r - z_s (body
 LVDT) and its rate de = r' - z_s', scaled to [-1, 1] by ``k_e`` [1/m] and ``k_de`` [s/m];
@@ -69,18 +83,42 @@ centres and widths).  Deterministic: no randomness.
 
 from __future__ import annotations
 
+import math
 from typing import Literal, Optional
 
 import numpy as np
 from pydantic import Field, field_validator
 
 from ..intelligent.adaptive_fuzzy import AdaptiveFuzzy
-from .afc import AFCElement, AFCLoopParams, _saturate
+from ..intelligent.fuzzy import DEFAULT_WIDTH, MamdaniFuzzy, RULE_TABLE
+from .afc import AFCElement, AFCParams, MassParams
 from .base import Controller, ParamsBase, register
-from .velocity import RateEstimator
 
-__all__ = ["RoadReference", "AFParams", "MassFuzzyParams", "AF1", "RLS3", "AF2",
-           "AdaptiveFuzzyControl", "AdaptiveFuzzyAFC"]
+__all__ = ["RateEstimator", "RoadReference", "FLParams", "AFParams", "MassFuzzyParams",
+           "FuzzyLogic", "FLAFC", "AdaptiveFuzzyControl", "AdaptiveFuzzyAFC"]
+
+
+class RateEstimator:
+    """Rate of a displacement sensor [m/s]: complementary filter of its difference
+    (below 1/tau) and of an integrated acceleration (above), no lag at the crossover.
+
+    ``__call__(x, a)``: x the displacement [m], a its second derivative [m/s^2].
+    """
+
+    def __init__(self, dt: float, tau: float):
+        self.dt = dt
+        self.alpha = math.exp(-dt / tau)
+        self.reset()
+
+    def reset(self):
+        self.x_prev = None
+        self.v = 0.0
+
+    def __call__(self, x: float, a: float) -> float:
+        if self.x_prev is not None:
+            self.v = self.alpha * (self.v + self.dt * a) + (1.0 - self.alpha) * (x - self.x_prev) / self.dt
+        self.x_prev = x
+        return self.v
 
 
 class RoadReference:
@@ -101,6 +139,107 @@ class RoadReference:
             self.r += self.dt * self.rd
         return self.r, self.rd
 
+
+def _saturate(f: float, limit: float | None) -> float:
+    if limit is None:
+        return f
+    return limit if f > limit else (-limit if f < -limit else f)
+
+
+# -- fl / flafc (ch. 2) --------------------------------------------------------------
+
+class FLParams(ParamsBase):
+    defl_gain: float = Field(0.15, description="input gain of susp_defl [1/m] (sign flips mirror the table)")
+    vel_gain: float = Field(1.2, description="input gain of the suspension velocity [s/m]")
+    force_gain: float = Field(800.0, gt=0, description="output gain of the universe [-1, 1] [N]")
+    input_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the input sets [normalised]")
+    output_width: float = Field(DEFAULT_WIDTH, gt=0, description="Gaussian sigma of the output sets [normalised]")
+    n_grid: int = Field(101, ge=11, description="COG grid points (odd)")
+    rules: Optional[list[list[str]]] = Field(None, description="7x7 label table (rows deflection, columns velocity)")
+    tau_v: float = Field(0.02, gt=0, description="crossover of the suspension-velocity filter [s]")
+    force_limit: Optional[float] = Field(None, gt=0, description="saturation of the command [N]")
+
+    @field_validator("defl_gain", "vel_gain")
+    @classmethod
+    def _nonzero(cls, v):
+        if v == 0.0:
+            raise ValueError("must be non-zero")
+        return v
+
+
+def _make_fl(p: FLParams) -> MamdaniFuzzy:
+    return MamdaniFuzzy(p.defl_gain, p.vel_gain, p.force_gain, input_width=p.input_width,
+                        output_width=p.output_width, n_grid=p.n_grid,
+                        rules=p.rules if p.rules is not None else RULE_TABLE)
+
+
+@register
+class FuzzyLogic(Controller):
+    """Mamdani FL on suspension deflection and velocity (seed ch. 2)."""
+
+    kind = "fl"
+    Params = FLParams
+    signal_names = ("susp_vel", "fl_force")
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.fl = _make_fl(params)
+        self.vel = RateEstimator(context.dt, params.tau_v)
+        self.f = 0.0
+
+    def reset(self):
+        self.vel.reset()
+        self.f = 0.0
+
+    def fl_force(self, obs) -> float:
+        v = self.vel(obs["susp_defl"], obs["body_acc"] - obs["wheel_acc"])
+        self.f = self.fl(obs["susp_defl"], v)
+        return self.f
+
+    def __call__(self, obs) -> float:
+        return _saturate(self.fl_force(obs), self.params.force_limit)
+
+    def signals(self):
+        return (self.vel.v, self.f)
+
+
+class _FLAFCParams(ParamsBase):
+    fl: FLParams = FLParams()
+    afc: AFCParams = AFCParams()
+
+
+@register
+class FLAFC(FuzzyLogic):
+    """FL outer loop plus AFC; M' constant (crude approximation) or by iterative learning."""
+
+    kind = "flafc"
+    Params = _FLAFCParams
+    signal_names = ("susp_vel", "fl_force", "mass_estimate", "afc_force", "afc_gain", "ilc_error_rms")
+
+    def __init__(self, params, context):
+        Controller.__init__(self, params, context)
+        self.fl = _make_fl(params.fl)
+        self.vel = RateEstimator(context.dt, params.fl.tau_v)
+        self.afc = AFCElement(params.afc, context.nominal_sprung_mass, context.dt)
+        self.f = 0.0
+        self.f_afc = 0.0
+
+    def reset(self):
+        super().reset()
+        self.afc.reset()
+        self.f_afc = 0.0
+
+    def __call__(self, obs) -> float:
+        f = self.fl_force(obs)
+        self.f_afc = self.afc(obs["f_act"], obs["body_acc"], -obs["body_disp"], obs["t"])
+        return _saturate(_saturate(f + self.f_afc, self.params.fl.force_limit), self.params.afc.force_limit)
+
+    def signals(self):
+        hist = getattr(self.afc.estimator, "history", None)
+        return (self.vel.v, self.f, self.afc.mass, self.f_afc, self.afc.gain, hist[-1][1] if hist else 0.0)
+
+
+# -- af / af_afc (ch. 5) -------------------------------------------------------------
 
 _Rates = tuple[float, float, float]
 
@@ -306,16 +445,11 @@ class AdaptiveFuzzyControl(Controller):
             + a.consequents()
 
 
-class AFAFCLoopParams(AFCLoopParams):
-    """af_afc's AFC loop: M' is AF2's (no estimator); Q' low-passed below the wheel hop."""
-
-    q_filter_tau: float = Field(0.06, ge=0, description="first-order low-pass on Q' [s] (0 = none; see the module doc)")
-
-
 class _AFAFCParams(ParamsBase):
     af: AFParams = AFParams()
     mass: MassFuzzyParams = MassFuzzyParams()
-    afc: AFAFCLoopParams = AFAFCLoopParams()
+    # h_gain, q_filter_tau, monitor, force_limit (the estimator is AF2); Q' low-passed below the wheel hop
+    afc: AFCParams = AFCParams(q_filter_tau=0.06)
 
 
 @register
@@ -332,7 +466,9 @@ class AdaptiveFuzzyAFC(Controller):
         super().__init__(params, context)
         self.af1 = AF1(params.af, context.dt)
         self.af2 = AF2(params.mass, context.dt)
-        self.afc = AFCElement(params.afc, context.rig, context.dt)   # M' from AF2 every step
+        # M' is passed in from AF2 every step; the element's own estimator stays idle.
+        self.afc = AFCElement(params.afc.model_copy(update={"estimator": MassParams(method="constant")}),
+                              context.nominal_sprung_mass, context.dt)
         n1, n2 = self.af1.af.n_rules, self.af2.af.n_rules
         if (n1, n2) != (9, 9):
             self.signal_names = self.signal_names[:11] + _af_signal_names("af1", n1) + _af_signal_names("af2", n2)

@@ -1,4 +1,5 @@
-"""Where the cases of a sweep run: one ``concurrent.futures.Executor`` shape, four back ends.
+"""Where the cases of a study run: one ``concurrent.futures.Executor`` shape, four back ends
+(the cases of a sweep, the evaluations of an optimisation).
 
 ``make_executor(spec)`` understands:
 
@@ -23,7 +24,7 @@
 
 MuJoCo callbacks are process-global, so a process runs one simulation at a
 time: parallelism is by processes only.  (A Dask worker started with several
-threads still runs one case at a time -- :func:`afc_mujoco.sweep.run_case`
+threads still runs one case at a time -- :func:`afc_mujoco.studies.sweep.run_case`
 holds a per-process lock -- so extra threads only idle; a warning says so.)
 
 Every executor here has extra attributes the sweep driver reads:
