@@ -26,6 +26,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import numpy as np  # noqa: E402
 
 from afc_mujoco import assets  # noqa: E402
+from afc_mujoco.build import run_parts  # noqa: E402
 from afc_mujoco.controllers import make_controller  # noqa: E402
 from afc_mujoco.intelligent import MLP, Normaliser, dense_lm_step  # noqa: E402
 from afc_mujoco.scenario import load_scenario  # noqa: E402
@@ -115,8 +116,7 @@ def main() -> int:
     sanafc = None
     for run, scenario, base_kind, base_params in SCHEMES:
         sc, ctrl, obs = recorded_observations(scenario, run, args.seconds)
-        from afc_mujoco.simulation import _build  # the controller exactly as a run builds it
-        _, _, scheme, _ = _build(sc, ctrl)
+        _, _, scheme, _ = run_parts(sc, ctrl)   # the controller exactly as a run builds it
         params = ctrl.model_dump(exclude={"kind", "name"})
         if base_params is None:        # flafc: the same FL and AFC settings, constant mass
             base_params = {"fl": params["fl"], "afc": params["afc"]}
