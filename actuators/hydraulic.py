@@ -105,6 +105,8 @@ class HydraulicActuator:
         self._area = p.piston_area
         self.force_scale = p.piston_area * p.supply_pressure  # A P_s: the largest force
         self.feedforward_lead = p.valve_time_constant
+        self._ff_k = (p.piston_area, p.supply_pressure, p.alpha * p.piston_area, p.gamma,
+                      0.01 * p.supply_pressure, p.valve_gain)
         self.recommended_timestep = 0.5 * min(max_stable_timestep(self, **pt)
                                               for pt in self.operating_points())
 
@@ -164,9 +166,9 @@ class HydraulicActuator:
 
         (the pressure head is floored at 1 % of P_s, where the valve saturates anyway).
         """
-        q = self.params
+        area, ps, alpha_a, gamma, floor, kv = self._ff_k
         v = stroke_velocity
-        p_l = force / q.piston_area
-        head = q.supply_pressure - math.copysign(p_l, v) if v != 0.0 else q.supply_pressure
-        x_ff = q.alpha * q.piston_area * v / (q.gamma * math.sqrt(max(head, 0.01 * q.supply_pressure)))
-        return gain * x_ff / q.valve_gain
+        p_l = force / area
+        head = ps - math.copysign(p_l, v) if v != 0.0 else ps
+        x_ff = alpha_a * v / (gamma * math.sqrt(max(head, floor)))
+        return gain * x_ff / kv

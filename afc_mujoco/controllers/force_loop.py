@@ -66,8 +66,11 @@ class ForceLoop:
         self.dt = dt
         self.f_ref = model.force_scale
         self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
-        if params.compensation == "flow" and not model.supports_flow_feedforward:
-            raise ValueError(flow_refusal(model))
+        if params.compensation == "flow":
+            if not model.supports_flow_feedforward:
+                raise ValueError(flow_refusal(model))
+            # bound once: the feed-forward runs every control step
+            self._flow_ff, self._lead = model.flow_feedforward, model.feedforward_lead
         self.alpha_v = math.exp(-dt / params.tau_v)
         self.reset()
 
@@ -99,8 +102,8 @@ class ForceLoop:
             return 0.0
         # Lead by the valve time constant and the loop's sample of delay: the
         # spool reaches the commanded opening ~tau later.
-        v = self.v + (self.model.feedforward_lead + self.dt) * a_rel
-        return self.model.flow_feedforward(v, obs["f_act"], self.p.flow_gain) / self.u_max
+        v = self.v + (self._lead + self.dt) * a_rel
+        return self._flow_ff(v, obs["f_act"], self.p.flow_gain) / self.u_max
 
     def __call__(self, f_cmd: float, obs) -> float:
         e = (f_cmd - obs["f_act"]) / self.f_ref
