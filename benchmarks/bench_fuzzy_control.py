@@ -25,10 +25,11 @@ import numpy as np
 
 from afc_mujoco.controllers import ControlContext, make_controller
 from afc_mujoco.intelligent.fuzzy import DEFAULT_WIDTH, LABELS, RULE_TABLE
+from afc_mujoco.rig import RigParams, compile_rig
 
 TARGET_US = 20.0
 DT = 1e-3
-CTX = ControlContext(dt=DT, nominal_sprung_mass=290.0)
+CTX = ControlContext(dt=DT, rig=RigParams.from_model(compile_rig(param_set="alleyne_hedrick")))
 CENTRES = np.linspace(-1.0, 1.0, 7)
 
 

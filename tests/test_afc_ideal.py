@@ -1,10 +1,8 @@
 """AFC with an ideal actuator at 1 kHz: the properties that make it worth having."""
 
-import tomllib
-
 import pytest
 
-from afc_mujoco import assets
+from afc_mujoco.rig import RigParams, compile_rig
 from afc_mujoco.simulation import simulate
 
 SINES = {"1.5Hz_3.5cm": {"kind": "sine", "amplitude": 0.035, "frequency": 1.5},
@@ -22,11 +20,10 @@ def _acc(make_scenario, road, rig):
 def test_pid_afc_cancels_the_road_and_is_robust_to_the_plant(make_scenario, param_set, road):
     """Body RMS acceleration under pid_afc <= 5 % of passive; a +30 % k_s,
     -30 % b_s plant change moves it by < 1 % of the passive RMS."""
-    with open(assets.mjcf_dir() / "params" / f"{param_set}.toml", "rb") as f:
-        base = tomllib.load(f)
-    nominal = _acc(make_scenario, SINES[road], {"params": param_set})
-    changed = _acc(make_scenario, SINES[road], {"params": param_set, "k_s": 1.3 * base["k_s"],
-                                                "b_s": 0.7 * base["b_s"]})
+    base = RigParams.from_model(compile_rig(param_set=param_set))
+    nominal = _acc(make_scenario, SINES[road], {"param_set": param_set})
+    changed = _acc(make_scenario, SINES[road], {"param_set": param_set, "k_s": 1.3 * base.k_s,
+                                                "b_s": 0.7 * base.b_s})
     assert nominal["pid_afc"] <= 0.05 * nominal["passive"]
     assert abs(changed["pid_afc"] - nominal["pid_afc"]) < 0.01 * nominal["passive"]
     # the plant change is real: PID moves by more than AFC does

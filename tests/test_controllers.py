@@ -1,5 +1,6 @@
 """Controllers: a contract over every registered kind, and AFC's defining properties."""
 
+import json
 import math
 
 import numpy as np
@@ -7,7 +8,10 @@ import pytest
 
 from afc_mujoco.controllers import CONTROLLERS, ControlContext, make_controller
 from afc_mujoco.controllers.afc import AFCElement, AFCParams, IterativeMass, MassParams
+from afc_mujoco.rig import RigParams, compile_rig
 from afc_mujoco.simulation import simulate, simulate_run
+
+RIG = RigParams.from_model(compile_rig(param_set="alleyne_hedrick"))   # m_s = 290 kg
 
 CONTRACT_PARAMS = {"schedule": {"segments": [{"until": 0.2, "controller": {"kind": "pid"}},
                                              {"controller": {"kind": "pid_afc"}}]}}
@@ -49,8 +53,8 @@ def test_afc_estimate_is_the_disturbance_at_the_sample_with_one_sample_delay(mak
 @pytest.mark.parametrize("ratio,stable", [(0.2, True), (1.0, True), (1.9, True), (2.1, False)])
 def test_sampled_afc_recursion_is_stable_iff_mass_ratio_below_two(ratio, stable):
     """u_k = (1 - M'/m) u_{k-1} + ...: the AFC element alone on a pure mass."""
-    m, dt = 290.0, 1e-3
-    afc = AFCElement(AFCParams(estimator=MassParams(mass_ratio=ratio)), m, dt)
+    m, dt = RIG.sprung_mass, 1e-3
+    afc = AFCElement(AFCParams(estimator=MassParams(mass_ratio=ratio)), RIG, dt)
     u, f_act, q = 0.0, 0.0, 100.0  # constant disturbance [N]
     for _ in range(400):
         a = (f_act + q) / m
@@ -87,3 +91,33 @@ def test_schedule_refuses_bad_segments(make_scenario):
             {"controller": {"kind": "pid"}}, {"until": 1.0, "controller": {"kind": "pid"}}]}])
     with pytest.raises(ScenarioError, match="warp"):
         make_scenario(controllers=[{"kind": "schedule", "segments": [{"controller": {"kind": "warp"}}]}])
+
+
+def test_controllers_run_without_mujoco_or_the_rig_package():
+    """Every kind builds and steps on a nominal rig made by hand, in a process where
+    neither MuJoCo nor afc_mujoco.rig (beyond its MuJoCo-free contract) is imported."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    import afc_mujoco
+    contract = Path(afc_mujoco.__file__).parent / "rig" / "contract.py"
+    code = f"""
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("contract_alone", {str(contract)!r})
+contract = sys.modules["contract_alone"] = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(contract)
+from afc_mujoco.controllers import CONTROLLERS, ControlContext, make_controller
+rig = contract.RigParams(290.0, 59.0, 16812.0, 1000.0, 190000.0, 9.81, 0.018, None)
+base = json.loads({json.dumps(CONTRACT_PARAMS)!r})
+obs = dict(t=0.0, body_acc=0.1, wheel_acc=-0.2, susp_defl=1e-3, body_disp=2e-3, road_disp=0.0, f_act=5.0)
+for kind in sorted(CONTROLLERS):
+    c = make_controller(kind, base.get(kind, {{}}), ControlContext(dt=1e-3, rig=rig))
+    c.reset()
+    for k in range(3):
+        c(dict(obs, t=k * 1e-3))
+bad = sorted(m for m in sys.modules if m.split(".")[0] in ("mujoco", "dm_control") or m.startswith("afc_mujoco.rig"))
+print(json.dumps(bad))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == []

@@ -10,15 +10,17 @@ import pytest
 
 from afc_mujoco import assets
 from afc_mujoco.controllers import ControlContext, make_controller
-from afc_mujoco.controllers.fuzzy_control import AF2, RLS3, MassFuzzyParams, RateEstimator, RoadReference
+from afc_mujoco.controllers.af import AF2, RLS3, MassFuzzyParams, RoadReference
+from afc_mujoco.controllers.velocity import RateEstimator
 from afc_mujoco.intelligent.fuzzy import MamdaniFuzzy
+from afc_mujoco.rig import RigParams, compile_rig
 from afc_mujoco.report_intelligent import signal_groups, signals_figure
 from afc_mujoco.scenario import ScenarioError, load_scenario
 from afc_mujoco.simulation import simulate
 
 SEED = assets.scenarios_dir() / "seed"
 METRICS = ("body_disp_rms", "susp_defl_rms", "body_acc_rms", "tyre_defl_rms")
-CTX = ControlContext(dt=1e-3, nominal_sprung_mass=290.0)
+CTX = ControlContext(dt=1e-3, rig=RigParams.from_model(compile_rig(param_set="alleyne_hedrick")))
 
 
 def _obs(**kw):

@@ -8,6 +8,7 @@ the shaper design.  The seed orderings are regression tests on the shipped scena
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -24,10 +25,12 @@ from afc_mujoco.controllers.sanafc import BodyEquationRLS
 from afc_mujoco.intelligent.shaping import Shaper, convolve, residual_vibration, shaper
 from afc_mujoco.linear import modes
 from afc_mujoco.report_shaping import band_rms, psd, vibration_metrics
-from afc_mujoco.rig import load_param_set
+from afc_mujoco.rig import RigParams, compile_rig, load_param_set
 from afc_mujoco.scenario import ScenarioError, load_scenario
 from afc_mujoco.simulation import simulate
 from afc_mujoco.train_fnafc import body_equation_mass, residual_mass_target, train
+
+RIGS = {s: RigParams.from_model(compile_rig(param_set=s)) for s in ("utm_rig", "alleyne_hedrick")}
 
 SEED = assets.scenarios_dir() / "seed"
 CH3 = SEED / "ch3_fig8_12_three_bumps_hydraulic.toml"
@@ -176,7 +179,7 @@ def test_sanafc_networks_learn_the_mass_and_the_inverse(results):
 
 
 def test_sanafc_sees_observations_only_and_resets():
-    ctx = ControlContext(dt=1e-3, nominal_sprung_mass=170.0)
+    ctx = ControlContext(dt=1e-3, rig=RIGS["utm_rig"])
     c = make_controller("sanafc", {}, ctx)
     rng = np.random.default_rng(3)
     obs = [{"t": k * 1e-3, "body_acc": float(rng.normal()), "wheel_acc": float(rng.normal()),
@@ -191,13 +194,13 @@ def test_sanafc_sees_observations_only_and_resets():
 
 
 def test_afcis_shaper_is_designed_from_the_linear_model():
-    ctx = ControlContext(dt=1e-3, nominal_sprung_mass=290.0)
+    ctx = ControlContext(dt=1e-3, rig=RIGS["alleyne_hedrick"])
     c = make_controller("afcis", {"shaper": "zvd", "mode": "wheel_hop"}, ctx)
     wheel = modes(load_param_set("alleyne_hedrick"))[1]
     t, a = shaper("zvd", 2 * math.pi * wheel.frequency, wheel.damping_ratio)
     ref = Shaper(t, a, 1e-3)
     assert c.shaper.delays == ref.delays and np.allclose(c.shaper.amplitudes, ref.amplitudes, rtol=0, atol=1e-15)
-    both = design_shaper("zv", "both", None, 290.0)
+    both = design_shaper("zv", "both", RIGS["alleyne_hedrick"])
     body_seq = shaper("zv", 2 * math.pi * modes(load_param_set("alleyne_hedrick"))[0].frequency,
                       modes(load_param_set("alleyne_hedrick"))[0].damping_ratio)
     wheel_seq = shaper("zv", 2 * math.pi * wheel.frequency, wheel.damping_ratio)
@@ -205,18 +208,20 @@ def test_afcis_shaper_is_designed_from_the_linear_model():
     assert np.allclose(both[0], exp[0]) and np.allclose(both[1], exp[1])
 
 
-def test_afcis_design_set_follows_the_nominal_mass():
-    assert design_modes("body", None, 170.0)[0] == modes(load_param_set("utm_rig"))[0]
-    assert design_modes("body", None, 290.0)[0] == modes(load_param_set("alleyne_hedrick"))[0]
-    with pytest.raises(ValueError, match="design_set"):
-        design_modes("body", None, 123.0)
+def test_afcis_design_follows_the_nominal_rig_for_any_mass():
+    assert design_modes("body", RIGS["utm_rig"])[0] == modes(load_param_set("utm_rig"))[0]
+    assert design_modes("body", RIGS["alleyne_hedrick"])[0] == modes(load_param_set("alleyne_hedrick"))[0]
+    # a mass no parameter set has: designed from the rig's own values
+    odd = dataclasses.replace(RIGS["alleyne_hedrick"], sprung_mass=123.0)
+    p = {**load_param_set("alleyne_hedrick"), "sprung_mass": 123.0}
+    assert design_modes("both", odd) == list(modes(p))
 
 
 def test_realised_wheel_hop_shapers_zvd_more_robust_than_zv():
     # the controller's realised (1 ms rounded) sequences on the design mode and +-20 % off it
     wheel = modes(load_param_set("alleyne_hedrick"))[1]
     w, z = 2 * math.pi * wheel.frequency, wheel.damping_ratio
-    ctx = ControlContext(dt=1e-3, nominal_sprung_mass=290.0)
+    ctx = ControlContext(dt=1e-3, rig=RIGS["alleyne_hedrick"])
     V = {}
     for kind in ("zv", "zvd"):
         s = make_controller("afcis", {"shaper": kind}, ctx).shaper

@@ -58,15 +58,18 @@ Mass estimators (components, see :class:`ConstantMass`, :class:`IterativeMass`):
 from __future__ import annotations
 
 import math
-from typing import Literal, Optional
+from typing import TYPE_CHECKING, Literal, Optional
 
 from pydantic import Field
 
 from .base import Controller, ParamsBase, register
-from .pid import PIDParams, pid_core
+from .pid import PIDParams, pid_core, setpoint_at
 from .skyhook import LeakyIntegrator, SkyhookParams
 
-__all__ = ["AFCParams", "MassParams", "AFCElement", "ConstantMass", "IterativeMass", "AFC", "PIDAFC",
+if TYPE_CHECKING:
+    from ..rig.contract import RigParams
+
+__all__ = ["AFCParams", "AFCLoopParams", "AFCMonitoredParams", "MassParams", "AFCElement", "ConstantMass", "IterativeMass", "AFC", "PIDAFC",
            "SkyhookAFC", "make_mass_estimator"]
 
 
@@ -80,16 +83,29 @@ class MassParams(ParamsBase):
     mass_max: Optional[float] = Field(None, gt=0, description="ilc: upper clip [kg] (default 1.5 × nominal m_s)")
 
 
-class AFCParams(ParamsBase):
-    estimator: MassParams = MassParams()
-    h_gain: float = Field(1.0, description="H = 1/G_a for a static actuator gain [-]")
+class AFCMonitoredParams(ParamsBase):
+    """The AFC loop's filter, health monitor and saturation: the keys of every AFC scheme,
+    also those whose H and M' come from networks (``sanafc``)."""
+
     q_filter_tau: float = Field(0.0, ge=0, description="first-order low-pass on Q' [s] (0 = none)")
     monitor: bool = Field(True, description="trip the AFC loop on implausible sensors (see the module doc)")
-    q_limit_g: float = Field(6.0, gt=0, description="monitor: trip when |Q'| > q_limit_g x nominal m_s x 9.81 [-]")
+    q_limit_g: float = Field(6.0, gt=0, description="monitor: trip when |Q'| > q_limit_g x nominal m_s x g [-]")
     error_limit: float = Field(0.2, gt=0, description="monitor: trip when |set value - body LVDT| exceeds this [m]")
     stuck_samples: int = Field(20, ge=2, description="monitor: samples of a frozen accelerometer while the load cell moves")
     fade_tau: float = Field(0.05, gt=0, description="monitor: time constant of the fade-out after a trip [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
+
+
+class AFCLoopParams(AFCMonitoredParams):
+    """An AFC loop with a static H whose M' comes from outside (a fuzzy or neural estimator)."""
+
+    h_gain: float = Field(1.0, description="H = 1/G_a for a static actuator gain [-]")
+
+
+class AFCParams(AFCLoopParams):
+    """An AFC loop with its own mass estimator."""
+
+    estimator: MassParams = MassParams()
 
 
 class ConstantMass:
@@ -138,19 +154,31 @@ def make_mass_estimator(p: MassParams, nominal_mass: float, dt: float):
 
 
 class AFCElement:
-    """The AFC loop: ``__call__(f_act, body_acc, error, t) -> H·Q'`` [N]."""
+    """The AFC loop: ``__call__(f_act, body_acc, error, t) -> H·Q'`` [N].
 
-    def __init__(self, p: AFCParams, nominal_mass: float, dt: float):
-        self.h = p.h_gain
+    p: the loop's parameters (:class:`AFCParams`; without an ``estimator`` M' is passed
+    to every call, without ``h_gain`` H = 1); rig: the nominal rig (m_s [kg] scales the
+    mass estimator and the monitor, gravity [m/s^2] its limits); dt: control period [s].
+    """
+
+    def __init__(self, p: AFCMonitoredParams, rig: "RigParams", dt: float):
+        nominal_mass = rig.sprung_mass
+        self.h = p.h_gain if isinstance(p, AFCLoopParams) else 1.0
         self.lp = math.exp(-dt / p.q_filter_tau) if p.q_filter_tau > 0 else 0.0
         self.monitor = p.monitor
-        self.q_limit = p.q_limit_g * nominal_mass * 9.81
+        self.q_limit = p.q_limit_g * nominal_mass * rig.gravity
         self.error_limit = p.error_limit
         self.mass_scale = nominal_mass
+        # the load cell's change over a frozen-accelerometer streak that counts as
+        # movement: 1 % g of body acceleration [m/s^2]
+        self.moved_acc = 0.01 * rig.gravity
         self.stuck_n = p.stuck_samples
         self.fade = math.exp(-dt / p.fade_tau)
         self._health_reset()
-        self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
+        if isinstance(p, AFCParams):
+            self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
+        else:  # M' comes with every call; until the first, the nominal m_s
+            self.estimator = ConstantMass(nominal_mass)
         self.mass = self.estimator.update(0.0, 0.0) if isinstance(self.estimator, ConstantMass) else \
             self.estimator.mass0
         self.q = 0.0
@@ -183,7 +211,7 @@ class AFCElement:
                 self._moved[0] += abs(f_act - fa0) / self.mass_scale
             else:
                 self._frozen[0], self._moved[0] = 0, 0.0
-            if self._frozen[0] >= self.stuck_n and self._moved[0] > 0.0981:
+            if self._frozen[0] >= self.stuck_n and self._moved[0] > self.moved_acc:
                 self.tripped, self.trip_reason = True, "accelerometer frozen"
         self._last = (f_act, body_acc)
         if abs(self.q) > self.q_limit:
@@ -223,7 +251,7 @@ class _AFCBase(Controller):
     signal_names = ("mass_estimate", "afc_force", "afc_gain")
 
     def _make_afc(self):
-        self.afc = AFCElement(self.params.afc, self.context.nominal_sprung_mass, self.context.dt)
+        self.afc = AFCElement(self.params.afc, self.context.rig, self.context.dt)
 
     def signals(self):
         a = self.afc
@@ -271,7 +299,7 @@ class PIDAFC(_AFCBase):
         self.afc.reset()
 
     def __call__(self, obs) -> float:
-        r = self.params.pid.setpoint
+        r = setpoint_at(self.params.pid, obs["t"])
         f = self.pid(obs["body_disp"], r) + self.afc(obs["f_act"], obs["body_acc"], r - obs["body_disp"], obs["t"])
         return _saturate(f, self.params.afc.force_limit)
 
@@ -299,7 +327,7 @@ class SkyhookAFC(_AFCBase):
         self.afc.reset()
 
     def __call__(self, obs) -> float:
-        r = self.params.pid.setpoint
+        r = setpoint_at(self.params.pid, obs["t"])
         f_sky = -self.params.skyhook.b_sky * self.vel(obs["body_acc"])
         f = (self.pid(obs["body_disp"], r) + f_sky
              + self.afc(obs["f_act"], obs["body_acc"], r - obs["body_disp"], obs["t"]))

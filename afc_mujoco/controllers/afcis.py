@@ -28,9 +28,10 @@ together") and inherits that delay -- both are offered and measured, ``"wheel_ho
 the default.
 
 **Design from the model.**  The mode (natural frequency and damping ratio) comes from
-:func:`afc_mujoco.linear.modes` of the *design* parameter set ``design_set`` (a set of
-mjcf/params/; default: the shipped set whose sprung mass is the scenario's nominal one --
-the controller's context carries only that mass), never typed in.  Under AFC the real
+:func:`afc_mujoco.linear.modes` of the *nominal* rig the controller's context carries
+(masses, stiffnesses and damping of the scenario's MJCF and parameter set, without its
+overrides), never typed in: a perturbed plant (``[rig]`` overrides, a payload fault) is
+a design error, as on a real rig.  Under AFC the real
 wheel mode is the wheel on its tyre alone (~4 % lower, almost undamped): a frequency and
 damping error of the design, which is what the robust ZVD/ZVDD shapers are for.
 
@@ -55,42 +56,36 @@ Signals: ``mass_estimate`` [kg], ``afc_force`` [N] (unshaped AFC term), ``unshap
 from __future__ import annotations
 
 import math
-from typing import Literal, Optional
+from typing import TYPE_CHECKING, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from ..intelligent.shaping import Shaper, convolve, shaper
 from .afc import AFCElement, AFCParams, _saturate
 from .base import Controller, ParamsBase, register
-from .pid import PIDParams, pid_core
+from .pid import PIDParams, pid_core, setpoint_at
+
+if TYPE_CHECKING:
+    from ..rig.contract import RigParams
 
 __all__ = ["AFCIS", "design_modes", "design_shaper"]
 
 
-def _design_set_for(nominal_mass: float) -> str:
-    from ..rig import load_param_set, param_sets
-    hits = [s for s in param_sets() if math.isclose(load_param_set(s).get("sprung_mass", math.nan),
-                                                     nominal_mass, rel_tol=1e-9)]
-    if len(hits) != 1:
-        raise ValueError(f"afcis: no unique parameter set with sprung_mass = {nominal_mass} kg "
-                         f"(found {hits or 'none'}); set `design_set`")
-    return hits[0]
-
-
-def design_modes(which: str, design_set: str | None, nominal_mass: float):
+def design_modes(which: str, rig: "RigParams"):
     """The linear model's modes the shaper is designed for: a list of
-    :class:`afc_mujoco.linear.Mode` (frequency [Hz], damping ratio [-])."""
+    :class:`afc_mujoco.linear.Mode` (frequency [Hz], damping ratio [-]).
+
+    which: ``"body"``, ``"wheel_hop"`` or ``"both"``; rig: the nominal rig (masses [kg],
+    stiffnesses [N/m], damping [N s/m])."""
     from ..linear import modes
-    from ..rig import load_param_set
-    name = design_set if design_set is not None else _design_set_for(nominal_mass)
-    body, wheel = modes(load_param_set(name))
+    body, wheel = modes(rig.as_dict())
     return {"body": [body], "wheel_hop": [wheel], "both": [body, wheel]}[which]
 
 
-def design_shaper(kind: str, which: str, design_set: str | None, nominal_mass: float):
+def design_shaper(kind: str, which: str, rig: "RigParams"):
     """(times [s], amplitudes [-]) of the shaper for the chosen mode(s), convolved for several."""
     seq = None
-    for m in design_modes(which, design_set, nominal_mass):
+    for m in design_modes(which, rig):
         s = shaper(kind, 2.0 * math.pi * m.frequency, m.damping_ratio)
         seq = s if seq is None else convolve(seq, s)
     return seq
@@ -108,26 +103,15 @@ class AFCIS(Controller):
         afc: AFCParams = AFCParams()
         shaper: Literal["zv", "zvd", "zvdd"] = Field("zvd", description="impulse sequence (seed eqs. 6, 7, 8)")
         mode: Literal["body", "wheel_hop", "both"] = Field(
-            "wheel_hop", description="mode(s) the shaper cancels, from afc_mujoco.linear.modes of design_set")
-        design_set: Optional[str] = Field(
-            None, description="parameter set of the design model (default: the set with the nominal sprung mass)")
-
-        @field_validator("design_set")
-        @classmethod
-        def _known(cls, v):
-            if v is not None:
-                from ..rig import param_sets
-                if v not in param_sets():
-                    raise ValueError(f"unknown parameter set {v!r}; known: {', '.join(param_sets())}")
-            return v
+            "wheel_hop", description="mode(s) the shaper cancels, from afc_mujoco.linear.modes of the nominal rig")
 
     def __init__(self, params, context):
         super().__init__(params, context)
         p = params
         self.pid = pid_core(p.pid, context.dt)
-        self.afc = AFCElement(p.afc, context.nominal_sprung_mass, context.dt)
-        self.modes = design_modes(p.mode, p.design_set, context.nominal_sprung_mass)
-        times, amps = design_shaper(p.shaper, p.mode, p.design_set, context.nominal_sprung_mass)
+        self.afc = AFCElement(p.afc, context.rig, context.dt)
+        self.modes = design_modes(p.mode, context.rig)
+        times, amps = design_shaper(p.shaper, p.mode, context.rig)
         self.shaper = Shaper(times, amps, context.dt)
         self.reset()
 
@@ -139,7 +123,7 @@ class AFCIS(Controller):
         self.f_afc = 0.0
 
     def __call__(self, obs) -> float:
-        r = self.params.pid.setpoint
+        r = setpoint_at(self.params.pid, obs["t"])
         self.f_afc = self.afc(obs["f_act"], obs["body_acc"], r - obs["body_disp"], obs["t"])
         self.f_pre = self.pid(obs["body_disp"], r) + self.f_afc
         return _saturate(self.shaper(self.f_pre), self.params.afc.force_limit)

@@ -5,9 +5,9 @@ r"""``fnafc``: Fuzzy-Neuro AFC (seed ch. 3): FL outer loop + AFC with a 2-3-1 ne
     M'   = clip(NN(body_disp, e), mass_min, mass_max)      2-3-1 network, off-line trained
     f    = F_FL + H (F_a' - M' a')                         AFC (seed eqs. 4, 10)
 
-The FL outer loop is the ``fl`` controller's (:mod:`.fuzzy_control`): its parameter model
+The FL outer loop is the ``fl`` controller's (:mod:`.fl`): its parameter model
 ``FLParams``, the same :class:`~afc_mujoco.intelligent.fuzzy.MamdaniFuzzy` (7x7 Gaussian
-sets, Mamdani min, COG) and its ``RateEstimator`` for the suspension velocity (LVDT and
+sets, Mamdani min, COG) and the ``RateEstimator`` for the suspension velocity (LVDT and
 the two accelerometers, complementary filter; there is no velocity sensor).
 
 The network (seed Fig. 4): inputs the sprung-mass displacement (body LVDT) [m] and the
@@ -38,10 +38,10 @@ from pydantic import Field, field_validator
 
 from .. import assets
 from ..intelligent.neural import MLP
-from .afc import AFCElement, AFCParams, _saturate
+from .afc import AFCElement, AFCLoopParams, _saturate
 from .base import Controller, ParamsBase, register
-from ..intelligent.fuzzy import RULE_TABLE, MamdaniFuzzy
-from .fuzzy_control import FLParams, RateEstimator
+from .fl import FLParams, make_fl
+from .velocity import RateEstimator
 
 __all__ = ["FNAFC", "NetworkParams", "DEFAULT_WEIGHTS", "resolve_weights", "load_network"]
 
@@ -100,22 +100,19 @@ class FNAFC(Controller):
     class Params(ParamsBase):
         fl: FLParams = FLParams()
         network: NetworkParams = NetworkParams()
-        afc: AFCParams = AFCParams()   # h_gain, q_filter_tau, monitor, force_limit (its estimator is unused)
+        afc: AFCLoopParams = AFCLoopParams()   # no estimator: M' is the network's
 
     def __init__(self, params, context):
         super().__init__(params, context)
-        p, m0 = params, context.nominal_sprung_mass
-        f = p.fl
-        self.fl = MamdaniFuzzy(f.defl_gain, f.vel_gain, f.force_gain, input_width=f.input_width,
-                               output_width=f.output_width, n_grid=f.n_grid,
-                               rules=f.rules if f.rules is not None else RULE_TABLE)
+        p, m0 = params, context.rig.sprung_mass
+        self.fl = make_fl(p.fl)
         self.vel = RateEstimator(context.dt, p.fl.tau_v)
         self.net = load_network(p.network.weights)
         self.lo = p.network.mass_min if p.network.mass_min is not None else 0.05 * m0
         self.hi = p.network.mass_max if p.network.mass_max is not None else 1.9 * m0
         if not self.lo < self.hi:
             raise ValueError(f"fnafc: network.mass_min {self.lo} kg must be below mass_max {self.hi} kg")
-        self.afc = AFCElement(p.afc, m0, context.dt)
+        self.afc = AFCElement(p.afc, context.rig, context.dt)
         self.reset()
 
     def reset(self):

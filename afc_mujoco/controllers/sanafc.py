@@ -53,10 +53,10 @@ from pydantic import Field, model_validator
 
 from ..intelligent.lm import OnlineLM
 from ..intelligent.neural import MLP, Normaliser
-from .afc import AFCElement, AFCParams, _saturate
+from .afc import AFCElement, AFCMonitoredParams, _saturate
 from .base import Controller, ParamsBase, register
-from .fuzzy_control import RateEstimator
-from .pid import PIDParams, pid_core
+from .velocity import RateEstimator
+from .pid import PIDParams, pid_core, setpoint_at
 from .skyhook import LeakyIntegrator, SkyhookParams
 
 __all__ = ["SANAFC", "NN1Params", "NN2Params", "BodyEquationRLS"]
@@ -154,13 +154,13 @@ class SANAFC(Controller):
     class Params(ParamsBase):
         pid: PIDParams = PIDParams()
         skyhook: SkyhookParams = SkyhookParams()
-        afc: AFCParams = AFCParams()   # q_filter_tau, monitor, force_limit (H is NN2; estimator unused)
+        afc: AFCMonitoredParams = AFCMonitoredParams()   # no h_gain (H is NN2) and no estimator (M' is NN1)
         nn1: NN1Params = NN1Params()
         nn2: NN2Params = NN2Params()
 
     def __init__(self, params, context):
         super().__init__(params, context)
-        p, m0, dt = params, context.nominal_sprung_mass, context.dt
+        p, m0, dt = params, context.rig.sprung_mass, context.dt
         self.lo = p.nn1.mass_min if p.nn1.mass_min is not None else 0.2 * m0
         self.hi = p.nn1.mass_max if p.nn1.mass_max is not None else 1.8 * m0
         if not self.lo < self.hi:
@@ -168,7 +168,7 @@ class SANAFC(Controller):
         self.pid = pid_core(p.pid, dt)
         self.sky = LeakyIntegrator(dt, p.skyhook.tau_leak)
         self.rate = RateEstimator(dt, p.nn1.tau_v)
-        self.afc = AFCElement(p.afc, m0, dt)
+        self.afc = AFCElement(p.afc, context.rig, dt)
         self.rls = BodyEquationRLS(m0, p.nn1.forgetting)
         fr = p.nn2.force_range
         self.nn1 = MLP((1, 3, 1), np.random.default_rng(p.nn1.seed),
@@ -204,7 +204,7 @@ class SANAFC(Controller):
         target = min(max(self.rls.mass, self.lo), self.hi)
         m = self.lm1.step(a, target)
         self.mass = m = min(max(m, self.lo), self.hi)
-        r = p.pid.setpoint
+        r = setpoint_at(p.pid, obs["t"])
         e = r - obs["body_disp"]
         self.afc(fa, a, e, obs["t"], mass=m)            # Q' (filtered) and the monitor's gain
         q = self.afc.q

@@ -31,7 +31,7 @@ __all__ = ["Schedule"]
 
 
 class Segment(ParamsBase):
-    until: Optional[float] = Field(None, gt=0, description="end time of the segment [s] (none: the rest of the run)")
+    until: Optional[float] = Field(None, gt=0, description="end time of the segment [s] (the last one has none: it runs to the end)")
     controller: dict[str, Any] = Field(..., description="a controller table (kind and its parameters)")
 
     @field_validator("controller")
@@ -62,6 +62,8 @@ class Schedule(Controller):
             ends = [s.until for s in v]
             if any(e is None for e in ends[:-1]):
                 raise ValueError("only the last segment may omit `until`")
+            if ends[-1] is not None:
+                raise ValueError("the last segment runs to the end of the run: omit its `until`")
             finite = [e for e in ends if e is not None]
             if finite != sorted(finite) or len(set(finite)) != len(finite):
                 raise ValueError("segment `until` times must increase")
