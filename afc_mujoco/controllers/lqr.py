@@ -45,6 +45,8 @@ __all__ = ["LQR", "LQRParams", "LQGDesign", "design_lqg"]
 
 #: The estimator's measurements; the policy also reads f_act (the known input).
 KF_CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp")
+# The filter's design units for ROAD_STATES: mm and cm/s.
+_FILTER_SCALE = np.array([1e3, 1e2, 1e3, 1e2, 1e3])
 
 
 class LQRParams(ParamsBase):
@@ -99,9 +101,16 @@ def design_lqg(q: linear.QuarterCar, p: LQRParams, dt: float) -> LQGDesign:
     Qn = sampled_noise(Ae, Be[:, :1], np.array([[0.5 * p.road_velocity_psd]]), dt)
     Cm, Dm = measurement_model(q, KF_CHANNELS)
     Rn = np.diag([p.acc_noise_std ** 2] * 2 + [p.lvdt_noise_std ** 2] * 3)
-    _, P, _ = control.dlqe(Aed, np.eye(5), Cm, Qn, Rn)
-    P = np.asarray(P)
-    M = np.linalg.solve(Cm @ P @ Cm.T + Rn, Cm @ P).T
+    # Solved in mm and cm/s with each reading per its noise: in SI the
+    # covariances span 1e-12..1e-5 and the Riccati residual grows to 1e-7.
+    T = np.diag(_FILTER_SCALE)
+    Ti = np.diag(1.0 / _FILTER_SCALE)
+    Sy = np.diag(1.0 / np.sqrt(np.diag(Rn)))
+    Cs = Sy @ Cm @ Ti
+    Qs = T @ Qn @ T
+    _, Ps, _ = control.dlqe(T @ Aed @ Ti, np.eye(5), Cs, 0.5 * (Qs + Qs.T), np.eye(5))
+    Ps = np.asarray(Ps)
+    M = Ti @ np.linalg.solve(Cs @ Ps @ Cs.T + np.eye(5), Cs @ Ps).T @ Sy
 
     # State s_k = x̂_{k-1}; channels y_k = [KF_CHANNELS, f_act].
     Ac = (np.eye(5) - M @ Cm) @ (Aed - Bed[:, 1:] @ K)
