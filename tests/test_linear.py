@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tomllib
 
 import numpy as np
 import pytest
@@ -79,7 +78,9 @@ def test_params_file_maps_onto_quarter_car():
     path = mjcf_dir() / "params" / "alleyne_hedrick.toml"
     if not path.is_file():
         pytest.skip("mjcf/params/alleyne_hedrick.toml not present")
-    assert QuarterCar.from_mapping(tomllib.loads(path.read_text())) == ALLEYNE_HEDRICK
+    # Through the loader: the set may take its values from the MJCF (from_mjcf).
+    from afc_mujoco.rig.model import load_param_set
+    assert QuarterCar.from_mapping(load_param_set("alleyne_hedrick")) == ALLEYNE_HEDRICK
 
 
 def test_quarter_car_validation():
@@ -186,3 +187,36 @@ def test_modes_alleyne_hedrick_and_overdamped():
 
 def test_g_constant():
     assert linear.G == 9.81
+
+
+# --------------------------------------------------------------------------- relative coordinates
+
+
+@pytest.mark.parametrize("params", [ALLEYNE_HEDRICK, UTM_RIG], ids=["alleyne_hedrick", "utm_rig"])
+def test_relative_state_space_is_the_same_quarter_car(params):
+    """Same eigenvalues as state_space; from road displacement (ż_r = s z_r) to
+    body_acc, susp_defl and tyre_defl it gives the closed-form responses."""
+    A, B, C, D = linear.relative_state_space(params)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A)),
+                               np.sort_complex(np.linalg.eigvals(state_space(params)[0])), rtol=1e-10)
+    f = np.geomspace(0.1, 100.0, 50)
+    ref = frequency_response(params, f)
+    for i, key in enumerate(linear.REL_OUTPUTS):
+        if key == "wheel_acc":
+            continue
+        s = 2j * math.pi * f
+        h = np.array([(C[i] @ np.linalg.solve(si * np.eye(4) - A, B[:, 0]) + D[i, 0]) * si for si in s])
+        np.testing.assert_allclose(h, ref[key], rtol=1e-9, err_msg=key)
+    # The force input: f/m_s straight into body_acc.
+    assert D[0, 1] == 1.0 / params.sprung_mass and D[1, 1] == -1.0 / params.unsprung_mass
+    ss = linear.as_statespace(params)
+    assert ss.input_labels == list(linear.REL_INPUTS) and ss.output_labels == list(linear.REL_OUTPUTS)
+    np.testing.assert_array_equal(np.asarray(ss.A), A)
+
+
+def test_road_velocity_psd_is_flat_and_matches_the_displacement_psd():
+    f = np.array([0.5, 3.0, 20.0])
+    g = road_psd_temporal(f, GD_C, 20.0) * (2 * math.pi * f) ** 2
+    np.testing.assert_allclose(g, linear.road_velocity_psd(GD_C, 20.0), rtol=1e-12)
+    with pytest.raises(ValueError, match="speed > 0"):
+        linear.road_velocity_psd(GD_C, 0.0)
