@@ -1,6 +1,6 @@
-"""Writing a run's outputs atomically: every file goes to ``<name>.tmp`` first and
-is renamed only when complete, and nothing is written before the simulation has
-finished, so a failed or interrupted run leaves no half-written file.
+"""A run's outputs: every file is built once the simulation has finished and is
+written atomically (:func:`afc_mujoco.fileio.atomic_write`), so a failed or
+interrupted run leaves no half-written file.
 
 Files in the output folder (default ``runs/<scenario name>/``):
 
@@ -22,47 +22,22 @@ Files in the output folder (default ``runs/<scenario name>/``):
 from __future__ import annotations
 
 import json
-import os
 import platform
 import sys
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics as _metrics
+from .fileio import atomic_write, versions
+from .rig.contract import TRACE_COLUMNS
 from .scenario import scenario_hash
-from .task import TRACE_COLUMNS
 
-__all__ = ["write_outputs", "atomic_write", "manifest", "versions"]
-
-
-def atomic_write(path: Path, data: bytes | str) -> None:
-    """Write ``data`` to ``path`` via a temporary file and a rename."""
-    tmp = path.with_name(path.name + ".tmp")
-    mode = "wb" if isinstance(data, bytes) else "w"
-    try:
-        with open(tmp, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8", "newline": ""})) as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: leave no half file
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("afc-mujoco", "mujoco", "dm-control", "rerun-sdk", "numpy", "scipy"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
+__all__ = ["write_outputs", "manifest", "metrics_document", "timeseries_table"]
 
 
 def manifest(result) -> dict:
+    """manifest.json: versions, scenario hash, seed, wall times and the validated scenario."""
     sc = result.scenario
     return {
         "scenario": sc.name,
@@ -118,20 +93,15 @@ def _csv(cols, names, values) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _parquet(path: Path, cols, names, values) -> None:
+def _parquet(cols, names, values) -> bytes:
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
         raise RuntimeError("timeseries = \"parquet\" needs pyarrow: pip install 'afc-mujoco[parquet]'") from None
-    table = pa.table({"run": names, **{c: values[:, j] for j, c in enumerate(cols)}})
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    buf = pa.BufferOutputStream()
+    pq.write_table(pa.table({"run": names, **{c: values[:, j] for j, c in enumerate(cols)}}), buf)
+    return buf.getvalue().to_pybytes()
 
 
 def write_outputs(result, out_dir: Path, record: bool = True, models: dict | None = None) -> list[Path]:
@@ -148,8 +118,7 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
     put("metrics.json", json.dumps(metrics_document(result), indent=2) + "\n")
     cols, names, values = timeseries_table(result)
     if sc.output.timeseries == "parquet":
-        _parquet(out_dir / "timeseries.parquet", cols, names, values)
-        written.append(out_dir / "timeseries.parquet")
+        put("timeseries.parquet", _parquet(cols, names, values))
     else:
         put("timeseries.csv", _csv(cols, names, values))
     if result.comparison is not None:
@@ -166,8 +135,9 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
         png = signals_figure(result)
         if png is not None:
             put("learning.png", png)
-        from .report_shaping import write_shaping_outputs
-        written += write_shaping_outputs(result, out_dir)   # psd.png, vibration.json, mass_estimate.png
+        from .report_shaping import shaping_files
+        for name, data in shaping_files(result).items():   # vibration.json, psd.png, mass_estimate.png
+            put(name, data)
     if record and sc.output.record:
         from .recording import write_recording
         models = models or {k: r.model for k, r in result.runs.items()}

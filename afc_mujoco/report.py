@@ -1,8 +1,8 @@
-"""Figures laid out like the seed's: the four responses, one line per run."""
+"""Figures laid out like the seed's: the four responses, one line per run; the strut's force tracking."""
 
 from __future__ import annotations
 
-import io
+from .fileio import png_bytes, pyplot
 
 __all__ = ["responses_figure", "force_tracking_figure", "PANELS"]
 
@@ -17,9 +17,7 @@ PANELS = (
 
 def responses_figure(result, dpi: int = 110) -> bytes:
     """PNG bytes: a 2x2 grid of the responses of every run."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     styles = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1))]
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
@@ -34,10 +32,7 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     axes[0, 0].legend(loc="best", fontsize=8)
     fig.suptitle(f"{result.scenario.name}: {result.scenario.description}"[:110], fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi)
 
 
 def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
@@ -46,9 +41,7 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
     runs = [(n, r) for n, r in result.runs.items() if r.controller != "passive"]
     if not runs:
         return None
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(len(runs), 1, figsize=(11, 2.4 * len(runs) + 0.6), sharex=True, squeeze=False)
     for ax, (name, run) in zip(axes[:, 0], runs):
@@ -63,7 +56,4 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("Time [s]")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi)

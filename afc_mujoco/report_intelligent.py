@@ -12,10 +12,11 @@ stores next to the physical columns (``signal_names`` of each controller).
 
 from __future__ import annotations
 
-import io
 import re
 
 import numpy as np
+
+from .fileio import png_bytes, pyplot
 
 __all__ = ["SIGNAL_GROUPS", "signal_groups", "signals_figure"]
 
@@ -71,9 +72,7 @@ def signals_figure(result, dpi: int = 110) -> bytes | None:
         labels += [lab for lab, _, _ in groups if lab not in labels]
     order = [lab for lab, _, _ in SIGNAL_GROUPS if lab in labels]
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     nrow, ncol = len(order), len(runs)
     fig, axes = plt.subplots(nrow, ncol, figsize=(5.0 * ncol + 0.8, 1.9 * nrow + 0.8),
@@ -112,7 +111,4 @@ def signals_figure(result, dpi: int = 110) -> bytes | None:
         axes[last, j].set_xlabel("Time [s]")
     fig.suptitle(f"{result.scenario.name}: estimated mass, learning signals, parameters", fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi)

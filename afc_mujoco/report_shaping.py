@@ -16,21 +16,21 @@ attenuation ``20 log10(vib/vib_passive)`` [dB].  The modes f_n are
 parameters): ``body`` and ``wheel_hop``.
 
 Everything here reads a finished :class:`~afc_mujoco.simulation.Result` and returns
-numbers or PNG bytes; :func:`write_shaping_outputs` writes them atomically next to the
-other outputs (``psd.png``, ``vibration.json``, ``mass_estimate.png``).
+numbers or PNG bytes; :func:`shaping_files` gathers the files it makes (``vibration.json``,
+``psd.png``, ``mass_estimate.png``), which :mod:`afc_mujoco.outputs` writes beside the others.
 """
 
 from __future__ import annotations
 
-import io
 import json
-from pathlib import Path
 
 import numpy as np
 from scipy.signal import welch
 
+from .fileio import png_bytes, pyplot
+
 __all__ = ["psd", "rig_modes", "band_rms", "vibration_metrics", "psd_figure", "signal_figure",
-           "write_shaping_outputs", "DEFAULTS"]
+           "shaping_files", "DEFAULTS"]
 
 DEFAULTS = {"column": "susp_defl", "rel_band": 0.2, "nperseg": 4096}
 
@@ -85,14 +85,6 @@ def vibration_metrics(result, column: str = DEFAULTS["column"], rel_band: float 
     return out
 
 
-def _png(fig) -> bytes:
-    import matplotlib.pyplot as plt
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
-
-
 _UNITS = {"susp_defl": "m", "z_s": "m", "tyre_defl": "m", "body_acc": "m/s²", "f_act": "N"}
 
 _STYLES = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1))]
@@ -101,9 +93,7 @@ _STYLES = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1))]
 def psd_figure(result, column: str = DEFAULTS["column"], rel_band: float = DEFAULTS["rel_band"],
                nperseg: int = DEFAULTS["nperseg"], f_max: float = 30.0) -> bytes:
     """PNG: the Welch PSD of ``column`` of every run (log scale), the rig's modes and their bands."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     vib = vibration_metrics(result, column, rel_band, nperseg)
     fig, ax = plt.subplots(figsize=(10, 5))
@@ -127,7 +117,7 @@ def psd_figure(result, column: str = DEFAULTS["column"], rel_band: float = DEFAU
               title_fontsize=8)
     ax.set_title(f"{result.scenario.name}: Welch PSD of {column}", fontsize=9)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def signal_figure(result, column: str = "mass_estimate", label: str = "Estimated mass [kg]") -> bytes | None:
@@ -136,9 +126,7 @@ def signal_figure(result, column: str = "mass_estimate", label: str = "Estimated
             if column in r.timeseries and np.ptp(r.timeseries[column]) > 0]
     if not runs:
         return None
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(10, 3.6))
     for i, (name, run) in enumerate(runs):
@@ -149,22 +137,18 @@ def signal_figure(result, column: str = "mass_estimate", label: str = "Estimated
     ax.legend(fontsize=8)
     ax.set_title(f"{result.scenario.name}: {column}", fontsize=9)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
-def write_shaping_outputs(result, out_dir: str | Path) -> list[Path]:
-    """Write ``psd.png`` and ``vibration.json`` (every scenario with a passive run and an
-    ``afcis`` run) and ``mass_estimate.png`` (any run whose mass estimate varies), atomically."""
-    from .outputs import atomic_write
-    out_dir = Path(out_dir)
-    written = []
+def shaping_files(result) -> dict[str, bytes | str]:
+    """``vibration.json`` and ``psd.png`` (every scenario with a passive run and an ``afcis``
+    run) and ``mass_estimate.png`` (any run whose mass estimate varies): {name: content}."""
+    files: dict[str, bytes | str] = {}
     kinds = {r.controller for r in result.runs.values()}
     if "afcis" in kinds and "passive" in kinds:
-        atomic_write(out_dir / "vibration.json", json.dumps(vibration_metrics(result), indent=2) + "\n")
-        atomic_write(out_dir / "psd.png", psd_figure(result))
-        written += [out_dir / "vibration.json", out_dir / "psd.png"]
+        files["vibration.json"] = json.dumps(vibration_metrics(result), indent=2) + "\n"
+        files["psd.png"] = psd_figure(result)
     png = signal_figure(result)
     if png is not None:
-        atomic_write(out_dir / "mass_estimate.png", png)
-        written.append(out_dir / "mass_estimate.png")
-    return written
+        files["mass_estimate.png"] = png
+    return files
