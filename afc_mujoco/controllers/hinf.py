@@ -30,6 +30,7 @@ is not stable.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from pydantic import Field
@@ -95,7 +96,6 @@ def augmented_plant(q: linear.QuarterCar, p: HInfParams):
              gain(p.tyre_weight * _DEFL_UNIT, "tyre_defl", "z_tyre"),
              gain([[1.0, p.defl_noise / _DEFL_UNIT]], ["susp_defl", "n_defl"], "y_defl"),
              gain([[1.0, p.acc_noise]], ["body_acc", "n_acc"], "y_acc")]
-    import warnings
     with warnings.catch_warnings():  # wheel_acc is not used: interconnect says so
         warnings.simplefilter("ignore", UserWarning)
         return control.interconnect(parts, inplist=["w_road", "n_defl", "n_acc", "f_act"],
