@@ -2,7 +2,7 @@ r"""Off-line training of FNAFC's 2-3-1 mass network on data recorded on the rig 
 
     afc-mujoco train-fnafc scenarios/seed/ch3_fnafc_training_data.toml \
         --out scenarios/seed/data/fnafc_weights.json
-    python -m afc_mujoco.train_fnafc ...            # the same without the CLI wiring
+    python -m afc_mujoco.train_fnafc ...            # the same
 
 Protocol:
 
@@ -122,7 +122,8 @@ def train(scenario: str | Path, out: str | Path, *, run: str | None = None, over
           momentum: float = DEFAULTS["momentum"], seed: int = DEFAULTS["seed"], command: str | None = None):
     """Record, build the target, train, write the weight file.  Returns (MLP, meta)."""
     from .intelligent.neural import MLP, Normaliser, train_bp
-    from .scenario import ScenarioError, load_scenario, scenario_hash
+    from .errors import ScenarioError
+    from .scenario import load_scenario, scenario_hash
     from .simulation import simulate_run
 
     sc = load_scenario(scenario, overrides or [])
@@ -221,18 +222,9 @@ def cli_main(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import os
-    os.environ.setdefault("MUJOCO_GL", "disable")
-    p = argparse.ArgumentParser(prog="python -m afc_mujoco.train_fnafc", description=__doc__.split("\n")[0])
-    _arguments(p)
-    args = p.parse_args(argv)
-    from .scenario import ScenarioError
-    try:
-        return cli_main(args)
-    except ScenarioError as exc:
-        for line in exc.messages:
-            print(f"error: {line}", file=sys.stderr)
-        return 2
+    """``python -m afc_mujoco.train_fnafc ARGS``: ``afc-mujoco train-fnafc ARGS`` (same exit codes)."""
+    from .cli import main as cli_main_
+    return cli_main_(["train-fnafc", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":
