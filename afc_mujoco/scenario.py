@@ -452,6 +452,11 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     elif "force_loop" in sc.model_fields_set:
         errors.append(f"{source}: force_loop: applies to the dynamic actuator models "
                       f"({', '.join(ActuatorConfig.DYNAMIC)}) only; the {sc.actuator.kind} actuator has no force loop")
+    supply = getattr(actuators.MODELS.get(sc.actuator.kind), "supply_pressure_param", None)
+    for i, f in enumerate(sc.faults):
+        if f.kind == "supply_pressure" and supply is None:
+            errors.append(f"{source}: faults.{i}.kind: a supply_pressure fault needs an actuator with a supply "
+                          f"pressure ({', '.join(ActuatorConfig.DYNAMIC)}); the {sc.actuator.kind} actuator has none")
     if errors:
         raise ScenarioError(errors)
     sc._source = source

@@ -101,10 +101,22 @@ def test_shipped_weights_match_the_scenarios_fl_gains_and_load():
     assert meta["body_equation_mass"]["m"] == pytest.approx(290.0, rel=0.01)
 
 
+def _ideal_training_file(tmp_path):
+    """The training scenario with the ideal actuator, for speed: its [force_loop]
+    table (which the ideal actuator refuses) dropped."""
+    text = CH3_TRAIN.read_text()
+    head, rest = text.split("[force_loop]", 1)
+    tail = rest[rest.index("[[controllers]]"):]
+    path = tmp_path / "ch3_train_ideal.toml"
+    path.write_text(head.replace('kind = "hydraulic"', 'kind = "ideal"') + tail)
+    return path
+
+
 def test_training_is_deterministic_and_refuses_a_non_fl_run(tmp_path):
-    short = ["duration=4", "sim.timestep=0.001", "actuator.kind=ideal", "force_loop.compensation=none"]
-    a, _ = train(CH3_TRAIN, tmp_path / "a.json", overrides=short, epochs=200)
-    b, meta = train(CH3_TRAIN, tmp_path / "b.json", overrides=short, epochs=200)
+    short = ["duration=4", "sim.timestep=0.001"]
+    path = _ideal_training_file(tmp_path)
+    a, _ = train(path, tmp_path / "a.json", overrides=short, epochs=200)
+    b, meta = train(path, tmp_path / "b.json", overrides=short, epochs=200)
     assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
     assert np.array_equal(a.w, b.w) and meta["epochs"] == 200
     with pytest.raises(ScenarioError, match="FL outer loop"):
@@ -113,9 +125,8 @@ def test_training_is_deterministic_and_refuses_a_non_fl_run(tmp_path):
 
 def test_training_command_line(tmp_path):
     out = tmp_path / "w.json"
-    cmd = [sys.executable, "-m", "afc_mujoco.train_fnafc", str(CH3_TRAIN), "--out", str(out), "--epochs", "50",
-           "--set", "duration=3", "--set", "sim.timestep=0.001", "--set", "actuator.kind=ideal",
-           "--set", "force_loop.compensation=none"]
+    cmd = [sys.executable, "-m", "afc_mujoco.train_fnafc", str(_ideal_training_file(tmp_path)), "--out", str(out),
+           "--epochs", "50", "--set", "duration=3", "--set", "sim.timestep=0.001"]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env={"MUJOCO_GL": "disable",
                                                                              "PATH": "/usr/bin:/bin"})
     assert p.returncode == 0, p.stderr
