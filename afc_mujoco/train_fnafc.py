@@ -2,7 +2,7 @@ r"""Off-line training of FNAFC's 2-3-1 mass network on data recorded on the rig 
 
     afc-mujoco train-fnafc scenarios/seed/ch3_fnafc_training_data.toml \
         --out scenarios/seed/data/fnafc_weights.json
-    python -m afc_mujoco.train_fnafc ...            # the same
+    python -m afc_mujoco.train_fnafc ...            # the same without the CLI wiring
 
 Protocol:
 
@@ -222,9 +222,19 @@ def cli_main(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m afc_mujoco.train_fnafc ARGS``: ``afc-mujoco train-fnafc ARGS`` (same exit codes)."""
-    from .cli import main as cli_main_
-    return cli_main_(["train-fnafc", *(sys.argv[1:] if argv is None else argv)])
+    """``python -m afc_mujoco.train_fnafc ARGS``: the ``afc-mujoco train-fnafc`` options, exit 2 on bad input."""
+    import os
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    p = argparse.ArgumentParser(prog="python -m afc_mujoco.train_fnafc", description=__doc__.split("\n")[0])
+    _arguments(p)
+    args = p.parse_args(argv)
+    from .errors import ScenarioError
+    try:
+        return cli_main(args)
+    except ScenarioError as exc:
+        for line in exc.messages:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
