@@ -21,7 +21,8 @@ from .controllers import CONTROLLERS, ControlContext, make_controller
 from .controllers.force_loop import ForceLoop
 from .rig import RigParams, compile_rig
 
-__all__ = ["nominal_rig", "plant_model", "run_parts", "PASSIVE"]
+__all__ = ["nominal_rig", "plant_model", "validate_rig", "controller_context", "make_run_controller",
+           "check_controllers", "run_parts", "PASSIVE"]
 
 #: Structure key of the passive run (no strut force).
 PASSIVE = ("none",)
@@ -66,6 +67,29 @@ def validate_rig(sc) -> None:
     plant_model(sc, actuation.NoStrut(), PASSIVE)
 
 
+def controller_context(sc) -> ControlContext:
+    """What every controller of the scenario knows besides its observations."""
+    return ControlContext(dt=sc.sim.control_timestep, rig=nominal_rig(sc))
+
+
+def make_run_controller(sc, ctrl_cfg):
+    """The controller of one run, designed for the nominal rig."""
+    return make_controller(ctrl_cfg.kind, ctrl_cfg.model_dump(exclude={"kind", "name"}), controller_context(sc))
+
+
+def check_controllers(sc) -> list[str]:
+    """Build every controller once (their designs run here: LQR, H-infinity,
+    shapers, weight files); one line per controller that cannot be built,
+    naming ``controllers.<i>``."""
+    errors = []
+    for i, cfg in enumerate(sc.controllers):
+        try:
+            make_run_controller(sc, cfg)
+        except (ValueError, OSError, ArithmeticError) as exc:
+            errors.append(f"controllers.{i} ({cfg.name or cfg.kind}): {exc}")
+    return errors
+
+
 def run_parts(sc, ctrl_cfg, force_loop=None):
     """(model, adapter, controller, force loop or None) of one run.
 
@@ -76,9 +100,7 @@ def run_parts(sc, ctrl_cfg, force_loop=None):
     else:
         adapter = actuation.NoStrut()
     model = plant_model(sc, adapter, _structure(sc, cls.needs_actuator))
-    ctx = ControlContext(dt=sc.sim.control_timestep, rig=nominal_rig(sc))
-    params = ctrl_cfg.model_dump(exclude={"kind", "name"})
-    controller = make_controller(ctrl_cfg.kind, params, ctx)
+    controller = make_run_controller(sc, ctrl_cfg)
     loop = None
     if isinstance(adapter, actuation.ModelStrut):
         loop = force_loop(adapter.model) if force_loop is not None else \

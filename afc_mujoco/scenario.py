@@ -457,6 +457,8 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         if f.kind == "supply_pressure" and supply is None:
             errors.append(f"{source}: faults.{i}.kind: a supply_pressure fault needs an actuator with a supply "
                           f"pressure ({', '.join(ActuatorConfig.DYNAMIC)}); the {sc.actuator.kind} actuator has none")
+    if not errors:  # designs need a valid rig; they run once here and once per run
+        errors += [f"{source}: {e}" for e in build.check_controllers(sc)]
     if errors:
         raise ScenarioError(errors)
     sc._source = source

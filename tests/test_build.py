@@ -28,9 +28,10 @@ def count_compiles(monkeypatch):
 
 def test_the_four_run_headline_compiles_three_rigs(count_compiles):
     """Validation's passive rig is reused by the passive run, the nominal rig is
-    compiled once, and the three strut runs share one model: 3 compiles."""
+    compiled once (validation designs the controllers on it), and the three
+    strut runs share one model: 3 compiles."""
     sc = load_scenario(HEADLINE, overrides=["duration=0.05"])
-    assert len(count_compiles) == 1  # validation
+    assert len(count_compiles) == 2  # validation: the passive rig and the nominal rig
     result = simulate(sc)
     assert len(result.runs) == 4
     assert len(count_compiles) == 3

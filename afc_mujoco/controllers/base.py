@@ -49,11 +49,6 @@ class ControlContext:
     dt: float
     rig: "RigParams"
 
-    @property
-    def nominal_sprung_mass(self) -> float:
-        """The design value of m_s [kg] (``rig.sprung_mass``)."""
-        return self.rig.sprung_mass
-
 
 class Controller:
     """Base class: subclasses set ``kind``, ``Params`` and implement ``__call__``."""
