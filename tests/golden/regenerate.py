@@ -1,6 +1,7 @@
 """Regenerate the golden metrics of the regression tests -- on purpose only.
 
-    python tests/golden/regenerate.py        # rewrites tests/golden/metrics.json
+    python tests/golden/regenerate.py                 # rewrites tests/golden/metrics.json
+    python tests/golden/regenerate.py seed/X.toml ... # only these cases; the others kept
 
 Run it when a change is *meant* to move the numbers (say why in the commit);
 never to make a failing regression test pass without knowing why it failed.
@@ -49,9 +50,17 @@ def compute(case: str) -> dict:
     return {name: run.metrics for name, run in res.runs.items()}
 
 
-def main() -> int:
+def main(only: list[str] | None = None) -> int:
     doc = {"note": "golden metrics; regenerate with: python tests/golden/regenerate.py", "cases": {}}
+    unknown = [c for c in only or () if c not in CASES]
+    if unknown:
+        print(f"unknown case(s) {unknown}; known: {', '.join(CASES)}", file=sys.stderr)
+        return 2
+    if only:
+        doc["cases"] = json.loads(GOLDEN.read_text())["cases"]
     for case in CASES:
+        if only and case not in only:
+            continue
         print(f"running {case}", file=sys.stderr)
         doc["cases"][case] = {"overrides": CASES[case], "runs": compute(case)}
     tmp = GOLDEN.with_suffix(".tmp")
@@ -62,4 +71,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
