@@ -14,7 +14,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
@@ -26,6 +25,7 @@ import actuators
 
 from . import assets, roads
 from .errors import ScenarioError
+from .overrides import apply_overrides
 from .rig.contract import PARAM_NAMES
 from .strict import Strict
 from .controllers import CONTROLLERS
@@ -278,76 +278,6 @@ def scenario_hash(sc: Scenario) -> str:
     """sha256 of the validated scenario (canonical JSON)."""
     blob = json.dumps(sc.model_dump(mode="json"), sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()
-
-
-# ---- overrides ---------------------------------------------------------------
-
-def _parse_value(text: str):
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
-    """Apply ``key=value`` strings to a raw scenario dict (returns a new dict).
-
-    Keys are dotted paths; ``controllers.<i|name>.key`` addresses one entry.
-    Values are TOML values (``0.002``, ``true``, ``"text"``, ``[1, 2]``); a bare
-    word is a string.
-    """
-    out = json.loads(json.dumps(raw))
-    errors = []
-    for item in overrides:
-        if "=" not in item:
-            errors.append(f"{source}: {item!r}: expected key=value")
-            continue
-        key, text = item.split("=", 1)
-        key = key.strip()
-        parts = key.split(".")
-        if not key or any(not p for p in parts):
-            errors.append(f"{source}: {key!r}: empty key")
-            continue
-        node = out
-        ok = True
-        for i, part in enumerate(parts[:-1]):
-            if isinstance(node, list):
-                idx = _list_index(node, part)
-                if idx is None:
-                    errors.append(f"{source}: {key}: no entry {part!r} in {'.'.join(parts[:i]) or 'scenario'}")
-                    ok = False
-                    break
-                node = node[idx]
-            elif isinstance(node, dict):
-                node = node.setdefault(part, {})
-                if not isinstance(node, (dict, list)):
-                    errors.append(f"{source}: {key}: {'.'.join(parts[:i + 1])} is not a table")
-                    ok = False
-                    break
-        if not ok:
-            continue
-        last = parts[-1]
-        if isinstance(node, list):
-            idx = _list_index(node, last)
-            if idx is None:
-                errors.append(f"{source}: {key}: no entry {last!r}")
-                continue
-            node[idx] = _parse_value(text)
-        else:
-            node[last] = _parse_value(text)
-    if errors:
-        raise ScenarioError(errors)
-    return out
-
-
-def _list_index(node: list, part: str):
-    if part.isdigit():
-        i = int(part)
-        return i if i < len(node) else None
-    for i, entry in enumerate(node):
-        if isinstance(entry, dict) and (entry.get("name") or entry.get("kind")) == part:
-            return i
-    return None
 
 
 # ---- loading -----------------------------------------------------------------
