@@ -280,7 +280,7 @@ def reductions(metrics_by_run: Mapping[str, Mapping[str, float]], baseline: str)
     return out
 
 
-def _find_baseline(name: str, runs: list[str], controllers: Mapping[str, str]) -> str | None:
+def find_baseline(name: str, runs: list[str], controllers: Mapping[str, str]) -> str | None:
     if name in runs:
         return name
     return next((r for r in runs if controllers.get(r) == name), None)
@@ -297,7 +297,7 @@ def comparison_table(metrics_by_run: Mapping[str, Mapping[str, float]],
     """
     controllers = dict(controllers or {})
     runs = list(metrics_by_run)
-    baselines = [(b, r) for b in ("passive", "pid") if (r := _find_baseline(b, runs, controllers))]
+    baselines = [(b, r) for b in ("passive", "pid") if (r := find_baseline(b, runs, controllers))]
     red = {b: reductions(metrics_by_run, r) for b, r in baselines}
 
     md_head = ["run"] + [f"{k} [{u}]" for k, u in TABLE_METRICS.items()]

@@ -41,7 +41,7 @@ def manifest(result) -> dict:
     sc = result.scenario
     return {
         "scenario": sc.name,
-        "scenario_file": sc._source,
+        "scenario_file": sc.source,
         "scenario_sha256": scenario_hash(sc),
         "seed": sc.seed,
         "versions": versions(),
@@ -61,7 +61,7 @@ def metrics_document(result) -> dict:
            "runs": {k: {"controller": r.controller, "metrics": r.metrics} for k, r in result.runs.items()},
            "reductions": {}}
     for base in ("passive", "pid"):
-        name = _metrics._find_baseline(base, list(by_run), kinds)
+        name = _metrics.find_baseline(base, list(by_run), kinds)
         if name is not None and len(by_run) > 1:
             doc["reductions"][f"vs_{base}"] = {"baseline": name, "percent": _metrics.reductions(by_run, name)}
     return doc

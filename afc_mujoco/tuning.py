@@ -66,7 +66,7 @@ class _Relay:
             self.state = 1.0
         elif e < -self.eps:
             self.state = -1.0
-        u = (self.state * self.d + self.ff._feedforward(obs)) * self.u_max
+        u = (self.state * self.d + self.ff.feedforward(obs)) * self.u_max
         return max(-self.u_max, min(self.u_max, u))
 
 
@@ -85,7 +85,7 @@ def relay_experiment(sc: Scenario, d: float = 0.1, eps: float = 0.005, settle: f
     raw["duration"] = duration
     raw["controllers"] = [{"kind": "force_reference", "amplitude": 0.0, "bias": bias, "name": "relay"}]
     raw["output"] = {"record": False, "figures": False, "timeseries": "csv"}
-    exp = parse_scenario(raw, source=sc._source, base_dir=sc._base_dir)
+    exp = parse_scenario(raw, source=sc.source, base_dir=sc.base_dir)
     holder = {}
 
     def factory(model):

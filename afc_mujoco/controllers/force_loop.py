@@ -89,7 +89,7 @@ class ForceLoop:
         self.v = 0.0
         self.u = 0.0
 
-    def _feedforward(self, obs) -> float:
+    def feedforward(self, obs) -> float:
         # Suspension velocity: complementary filter of the LVDT difference (low
         # frequencies) and the integrated relative acceleration of the two
         # accelerometers (high frequencies) -- no lag at the crossover 1/tau_v.
@@ -107,7 +107,7 @@ class ForceLoop:
 
     def __call__(self, f_cmd: float, obs) -> float:
         e = (f_cmd - obs["f_act"]) / self.f_ref
-        ff = self._feedforward(obs)
+        ff = self.feedforward(obs)
         un = self.p.kp * e + self.p.ki * self.integral + ff
         if (un >= 1.0 and e > 0) or (un <= -1.0 and e < 0):
             pass  # saturated in the error's direction: hold the integral

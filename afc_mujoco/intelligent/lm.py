@@ -157,7 +157,7 @@ class OnlineLM:
             u = [(x - self._in_mid[0]) / self._in_half[0]]
         else:
             u = [(float(x[i]) - self._in_mid[i]) / self._in_half[i] for i in range(ni)]
-        w = self.mlp._w.tolist()
+        w = self.mlp.w.tolist()
         # forward pass and Jacobian row of the unit-range output, in the flat layout
         J = [0.0] * len(w)
         v = w[-1]
@@ -196,7 +196,7 @@ class OnlineLM:
         norm = abs(k) * math.sqrt(s)
         if norm > self.max_step:
             k *= self.max_step / norm
-        self.mlp._w[:] = [wi + k * ji for wi, ji in zip(w, J)]
+        self.mlp.w[:] = [wi + k * ji for wi, ji in zip(w, J)]
         self.last_error = e_phys
         self.n_updates += 1
         return y

@@ -149,6 +149,11 @@ class IdentifyStudy(Strict):
         return self
 
     @property
+    def source(self) -> str:
+        """The study file it was read from."""
+        return self._source
+
+    @property
     def scenarios(self) -> list[Scenario]:
         """The validated scenario of each road (loaded with the study)."""
         return self._scenarios

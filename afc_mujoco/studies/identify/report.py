@@ -204,7 +204,7 @@ def identification_figure(res: IdentifyResult, preds: dict, free: bool = False) 
 
 def _manifest(res: IdentifyResult, files: list[str]) -> dict:
     st = res.study
-    return {"study": st.name, "study_file": st._source, "study_sha256": study_hash(st), "seed": st.seed,
+    return {"study": st.name, "study_file": st.source, "study_sha256": study_hash(st), "seed": st.seed,
             "training_seeds": st.training.seeds, **manifest_base(), "wall_time_s": round(res.wall_time, 3),
             "scenarios": {r.name: {"file": r.scenario, "sha256": scenario_hash(s)}
                           for r, s in zip(st.data.roads, st.scenarios)},
@@ -230,6 +230,6 @@ def write_identify_outputs(res: IdentifyResult, out_dir: str | Path) -> list[Pat
         "study": st.name, "method": m, "seed": st.training.seeds[0], "study_sha256": study_hash(st),
         "inputs": [f"{c}(k-1)" for c in INPUTS], "outputs": [f"{c}(k)" for c in OUTPUTS],
         "sample_time_s": st.data.sample_time, "train_loss": float(res.curves[m][0].loss[-1]),
-        "command": " ".join(["afc-mujoco", "identify", st._source])}) for m, net in res.models.items()]
+        "command": " ".join(["afc-mujoco", "identify", st.source])}) for m, net in res.models.items()]
     files["manifest.json"] = json_text(_manifest(res, [p.name for p in models] + list(files)))
     return models + write_files(out, files)

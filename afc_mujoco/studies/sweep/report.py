@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ...fileio import csv_cell, csv_text, png_bytes, pyplot, write_files
-from ...metrics import METRIC_KEYS, TABLE_METRICS, _find_baseline
+from ...metrics import METRIC_KEYS, TABLE_METRICS, find_baseline
 from ..common import manifest_base
 from .run import RunRecord, SweepResult
 
@@ -30,7 +30,7 @@ _UNITS = {**TABLE_METRICS, "body_acc_wk_rms": "m/s²", "f_act_rms": "N", "f_act_
 def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
     """(columns, rows) of results.csv: one row per case x run, in case order."""
     sw = result.sweep
-    baselines = [b for b in BASELINES if _find_baseline(b, sw.run_names, sw.run_kinds)]
+    baselines = [b for b in BASELINES if find_baseline(b, sw.run_names, sw.run_kinds)]
     # METRIC_KEYS, then any others a run reports (e.g. force tracking of a strut), first seen first
     metric_keys = list(METRIC_KEYS)
     for cr in result.cases:
@@ -50,7 +50,7 @@ def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
             row = [cr.index, cr.seed, *values, r.name, r.controller]
             row += [(r.metrics or {}).get(k) for k in metric_keys]
             for b in baselines:
-                bn = _find_baseline(b, names, kinds)
+                bn = find_baseline(b, names, kinds)
                 bm = by_name[bn].metrics if bn else None
                 for k in HEADLINE_METRICS:
                     x, xb = (r.metrics or {}).get(k), (bm or {}).get(k)
@@ -224,7 +224,7 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
     files[f"{m}.png"] = _plot(result, cols, rows, m, f"{m} [{_UNITS.get(m, '-')}]", sw.run_names, plot.log_y)
     red = f"{m}_reduction_vs_passive_pct"
     if red in cols and m in HEADLINE_METRICS:
-        others = [n for n in sw.run_names if n != _find_baseline("passive", sw.run_names, sw.run_kinds)]
+        others = [n for n in sw.run_names if n != find_baseline("passive", sw.run_names, sw.run_kinds)]
         files[f"{m}_reduction_vs_passive.png"] = _plot(result, cols, rows, red, f"{m} reduction vs passive [%]",
                                                         others, False)
     files["manifest.json"] = json.dumps(manifest(result, sorted(files)), indent=2) + "\n"
