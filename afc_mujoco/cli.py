@@ -77,6 +77,8 @@ def _cmd_run(args) -> int:
     from .outputs import write_outputs
 
     sc = load_scenario(_resolve_scenario(args.scenario), args.overrides)
+    for note in sc.notes:
+        print(note, file=sys.stderr)
     out = args.out if args.out is not None else Path("runs") / sc.name
     result = simulate(sc, progress=sys.stderr.isatty())
     files = write_outputs(result, out, record=not args.no_record)
@@ -91,6 +93,8 @@ def _cmd_run(args) -> int:
 def _cmd_validate(args) -> int:
     from .scenario import load_scenario
     sc = load_scenario(_resolve_scenario(args.scenario), args.overrides)
+    for note in sc.notes:
+        print(note, file=sys.stderr)
     print(f"{args.scenario}: ok ({sc.name}: {len(sc.controllers)} run(s), {sc.duration} s, "
           f"road {sc.road.kind}, {sc.n_control_steps} control steps)")
     return 0
