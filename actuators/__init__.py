@@ -11,8 +11,8 @@ and ``force``) and is built from a parameter file beside the code
     strut = actuators.load("pneumatic", supply_pressure=8e5)   # an override
 
 A new actuator is one module here (a class following the protocol, with
-``from_params``) and one parameter file ``params/<name>_default.toml``, entered
-in :data:`MODELS`; the rig, the force loop and the scenarios take their kinds
+``from_params``) and one parameter file ``params/<name>_default.toml``, registered
+with ``@register_model("<name>")`` and imported below; the rig, the force loop and the scenarios take their kinds
 and everything model-specific (force scale, pressure reading, supply pressure,
 flow feed-forward) from the registry and the model.
 
@@ -23,25 +23,20 @@ Modules: ``base`` (protocol), ``parameters`` (files in params/ -> validated data
 
 from __future__ import annotations
 
-from .base import ActuatorModel
-from .hydraulic import HydraulicActuator, HydraulicParams
+from .base import MODELS, ActuatorModel, register_model
+# The models register themselves on import, in this order (the order of the
+# scenario's actuator kinds and of the messages listing them).
 from .ideal import IdealActuator, IdealParams
+from .hydraulic import HydraulicActuator, HydraulicParams
 from .orifice import mass_flow
 from .parameters import param_sets
 from .pneumatic import PneumaticActuator, PneumaticParams
 from .stability import max_stable_timestep
 
-__all__ = ["ActuatorModel", "MODELS", "DEFAULT_PARAM_SET", "available", "load", "param_sets",
+__all__ = ["ActuatorModel", "MODELS", "register_model", "DEFAULT_PARAM_SET", "available", "load", "param_sets",
            "IdealActuator", "HydraulicActuator", "PneumaticActuator",
            "IdealParams", "HydraulicParams", "PneumaticParams", "mass_flow",
            "max_stable_timestep"]
-
-#: Registry: model name -> class (each has ``from_params(param_set, **overrides)``).
-MODELS = {
-    "ideal": IdealActuator,
-    "hydraulic": HydraulicActuator,
-    "pneumatic": PneumaticActuator,
-}
 
 #: Parameter set used when ``load`` is given none.
 DEFAULT_PARAM_SET = "default"

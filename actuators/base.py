@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Protocol, Sequence, runtime_checkable
 
-__all__ = ["ActuatorModel"]
+__all__ = ["ActuatorModel", "MODELS", "register_model"]
 
 
 @runtime_checkable
@@ -76,3 +76,20 @@ class ActuatorModel(Protocol):
         """(A_a P_a - A_b P_b [N], A_a [m^2], A_b [m^2]) from the pressure states: what
         pressure transducers give (no seal friction); None for a model without chambers."""
         ...
+
+
+#: Registry: model name -> class (each has ``from_params(param_set, **overrides)``),
+#: filled by :func:`register_model` in the import order of ``actuators/__init__.py``.
+MODELS: dict[str, type] = {}
+
+
+def register_model(name: str):
+    """Class decorator: register an actuator model class under ``name`` (its ``name``)."""
+    def register(cls):
+        if name in MODELS:
+            raise ValueError(f"actuator model {name!r} is registered twice")
+        if getattr(cls, "name", name) != name:
+            raise ValueError(f"actuator model {cls.__name__}.name is {cls.name!r}, registered as {name!r}")
+        MODELS[name] = cls
+        return cls
+    return register

@@ -60,6 +60,7 @@ from dataclasses import dataclass
 
 from numpy import ndarray as _ndarray
 
+from .base import register_model
 from .parameters import load_params, spec
 from .stability import max_stable_timestep
 
@@ -80,6 +81,7 @@ class HydraulicParams:
     spool_travel_max: float = spec("m", ">0", "spool stop x_v,max")
 
 
+@register_model("hydraulic")
 class HydraulicActuator:
     """Hydraulic strut of Alleyne & Hedrick (1995) / the seed's chapters 2-6.
 

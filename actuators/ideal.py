@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .base import register_model
 from .parameters import load_params, spec
 from .stability import max_stable_timestep
 
@@ -35,6 +36,7 @@ class IdealParams:
     force_max: float = spec("N", ">0", "saturation of the commanded force")
 
 
+@register_model("ideal")
 class IdealActuator:
     """Force = command through a first-order lag of time constant tau [s].
 

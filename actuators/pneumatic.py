@@ -67,6 +67,7 @@ from dataclasses import dataclass
 
 from numpy import ndarray as _ndarray
 
+from .base import register_model
 from .orifice import critical_pressure_ratio, make_mass_flow
 from .parameters import load_params, spec
 from .stability import max_stable_timestep
@@ -120,6 +121,7 @@ class PneumaticParams:
                              f"got {self.null_leak_area!r}")
 
 
+@register_model("pneumatic")
 class PneumaticActuator:
     """Pneumatic cylinder of the seed's chapter 7 rig (Richer & Hurmuzlu 2000).
 
