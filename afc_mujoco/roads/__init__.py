@@ -35,13 +35,13 @@ from __future__ import annotations
 # The kinds register themselves on import, in this order (the order of
 # ``ROAD_KINDS``, of the scenario schema and of the messages listing kinds).
 from . import deterministic, tables, iso8608  # noqa: F401
-from .base import ROAD_KINDS, Road, RoadError, describe, make_road, register_road, smoothstep5
+from .base import ROAD_KINDS, Road, RoadError, describe, make_road, register_road, road_param, smoothstep5
 from .deterministic import BangBang, Bump, Chirp, Pothole, Sine, Square, Step, ThreeBumps
 from .iso8608 import Iso8608, iso8608_classes
 from .tables import CsvRoad
 
 __all__ = [
-    "ROAD_KINDS", "Road", "RoadError", "make_road", "describe", "register_road", "iso8608_classes",
+    "ROAD_KINDS", "Road", "RoadError", "make_road", "describe", "register_road", "road_param", "iso8608_classes",
     "smoothstep5", "Bump", "Step", "ThreeBumps", "BangBang", "Pothole", "Sine", "Square", "Chirp", "CsvRoad",
     "Iso8608",
 ]

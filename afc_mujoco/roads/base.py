@@ -15,7 +15,7 @@ from typing import Any, Callable, ClassVar, Mapping
 
 import numpy as np
 
-__all__ = ["ROAD_KINDS", "Road", "RoadError", "register_road", "make_road", "describe", "smoothstep5"]
+__all__ = ["ROAD_KINDS", "Road", "RoadError", "register_road", "make_road", "describe", "smoothstep5", "road_param"]
 
 Array = np.ndarray
 
@@ -85,6 +85,10 @@ def _param(default: Any, unit: str, doc: str, *, low: float | None = None,
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
+
+
+#: The public name of the parameter declaration, for road kinds written outside this package.
+road_param = _param
 
 
 def _private() -> Any:
