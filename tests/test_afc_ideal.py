@@ -15,6 +15,7 @@ def _acc(make_scenario, road, rig):
     return {k: r.metrics["body_acc_rms"] for k, r in res.runs.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("param_set", ["alleyne_hedrick", "utm_rig"])
 @pytest.mark.parametrize("road", list(SINES))
 def test_pid_afc_cancels_the_road_and_is_robust_to_the_plant(make_scenario, param_set, road):

@@ -212,6 +212,7 @@ def tiny_run(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_study_writes_models_curves_plots_and_report(tiny_run):
     out = tiny_run / "out"
     for name in ("model_bp.json", "model_pso.json", "model_pso_bp.json", "metrics.json", "report.md",

@@ -123,6 +123,7 @@ def test_training_is_deterministic_and_refuses_a_non_fl_run(tmp_path):
         train(CH3, tmp_path / "c.json", run="fnafc")
 
 
+@pytest.mark.slow
 def test_training_command_line(tmp_path):
     out = tmp_path / "w.json"
     cmd = [sys.executable, "-m", "afc_mujoco.train_fnafc", str(_ideal_training_file(tmp_path)), "--out", str(out),
@@ -136,6 +137,7 @@ def test_training_command_line(tmp_path):
     assert bad.returncode == 2 and "choose one with --run" in bad.stderr
 
 
+@pytest.mark.slow
 def test_fnafc_better_than_fl_better_than_passive_on_the_four_responses(results):
     res = results(CH3)
     for key in FOUR:
@@ -170,6 +172,7 @@ def test_body_equation_rls_converges_to_least_squares():
     assert rls.theta[1] / 0.01 == pytest.approx(ref[1], rel=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", [CH7_FIG11, CH7_FIG12])
 def test_sanafc_better_than_pid_better_than_passive(results, path):
     res = results(path)
@@ -250,6 +253,7 @@ def test_band_rms_of_a_sinusoid_is_its_rms():
     assert band_rms(f, G, 1.17) < 1e-3 * 0.02
 
 
+@pytest.mark.slow
 def test_afcis_hybrid_better_than_afc_better_than_passive_at_the_body_mode(results):
     vib = vibration_metrics(results(CH6))["runs"]
     for hybrid in ("afcis_zv", "afcis_zvd", "afcis_zvdd"):

@@ -215,6 +215,7 @@ def test_written_scenario_validates_and_reproduces_the_chosen_point(tiny):
         assert float(chosen["susp_defl_peak"]) <= lim
 
 
+@pytest.mark.slow
 def test_parallel_workers_write_identical_results(tiny):
     study = tiny / "study.toml"
     args = _parser().parse_args(["optimise", str(study), "--out", str(tiny / "parallel"), "--workers", "2", "--quiet"])

@@ -137,6 +137,7 @@ def _need_dask():
         pytest.importorskip("distributed")
 
 
+@pytest.mark.slow
 def test_serial_process_pool_and_dask_give_byte_identical_results(tmp_path, capsys):
     _need_dask()
     sw = load_sweep(_write(tmp_path, IDENTITY))
