@@ -1,9 +1,11 @@
 """``afc-mujoco``: the command line, a thin layer over :func:`simulate`.
 
-Exit codes: 0 success; 2 bad input (scenario, override, MJCF) -- one line per
-problem naming file and key, nothing written; 3 the simulation failed
-(diverged) -- nothing written; 130 interrupted (Ctrl-C or SIGTERM) -- nothing
-half-written (every file goes to a temporary name, removed on interruption).
+Exit codes: 0 success; 2 bad input (scenario, override, MJCF, output folder) --
+one line per problem naming file and key, found before anything runs, nothing
+written; 3 a run diverged -- the complete runs are written, the diverged one is
+listed with its error; 4 an output could not be written (full disk, I/O error)
+-- one line naming the path, the output folder as it was; 130 interrupted
+(Ctrl-C or SIGTERM) -- the output folder as it was, no temporary file left.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 __all__ = ["main"]
@@ -45,8 +49,8 @@ def _parser() -> argparse.ArgumentParser:
 
     # Studies built on simulate(): each adds its own subcommand.
     from . import train_fnafc
-    from .studies import identify, optimise, sweep
-    for mod in (sweep, identify, optimise, train_fnafc):
+    from .studies import identify, league, optimise, sweep
+    for mod in (sweep, identify, optimise, league, train_fnafc):
         mod.add_cli(sub)
 
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
@@ -75,18 +79,27 @@ def _cmd_run(args) -> int:
     from .scenario import load_scenario
     from .simulation import simulate
     from .outputs import write_outputs
+    from .staging import check_out_dir
 
     sc = load_scenario(_resolve_scenario(args.scenario), args.overrides)
     for note in sc.notes:
         print(note, file=sys.stderr)
     out = args.out if args.out is not None else Path("runs") / sc.name
-    result = simulate(sc, progress=sys.stderr.isatty())
-    files = write_outputs(result, out, record=not args.no_record)
-    _print_table(result)
-    if result.comparison is not None:
-        print()
-        print(result.comparison[0])
-    print(f"\nwrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work)")
+    check_out_dir(out)
+    result = simulate(sc, progress=sys.stderr.isatty(), keep_going=True)
+    if result.runs:
+        files = write_outputs(result, out, record=not args.no_record)
+        _print_table(result)
+        if result.comparison is not None:
+            print()
+            print(result.comparison[0])
+        print(f"\nwrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work)")
+    for failure in result.failed.values():
+        print(f"error: {_one_line(failure['error'])}", file=sys.stderr)
+    if result.failed:
+        kept = f"; the {len(result.runs)} complete run(s) are in {out}/" if result.runs else "; nothing written"
+        print(f"error: {len(result.failed)} run(s) diverged{kept}", file=sys.stderr)
+        return 3
     return 0
 
 
@@ -155,19 +168,46 @@ def _cmd_schema(args) -> int:
     return 0
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt  # SIGTERM (kill): unwind like Ctrl-C, so temporary files are removed
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _interrupt(signum, frame):
+    # Ctrl-C and SIGTERM unwind alike, so the staging folder is removed; a second
+    # signal would interrupt that clean-up, so it is ignored from here on.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    try:
+        for s in previous:
+            signal.signal(s, _interrupt)
+        return _main(argv)
+    except KeyboardInterrupt:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        print("interrupted: the output folder is as it was, no temporary file left", file=sys.stderr)
+        return 130
+    finally:
+        # As the program, a signal after the work is done is ignored (the exit
+        # code stands); called from Python, the caller's handlers come back.
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_IGN if argv is None else handler)
+
+
+def _main(argv: list[str] | None) -> int:
     os.environ.setdefault("MUJOCO_GL", "disable")
-    import signal
-    import threading
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)
+    # The recorder's own log lines would repeat, over several lines, a write error
+    # that is reported here in one.
+    os.environ.setdefault("RUST_LOG", "off")
     args = _parser().parse_args(argv)
     from .scenario import ScenarioError
     from .rig import RigError
+    from .staging import OutputError
     try:
         commands = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list, "schema": _cmd_schema,
                     "tune-force": _cmd_tune_force}
@@ -176,21 +216,25 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ScenarioError as exc:
         for line in exc.messages:
-            print(f"error: {line}", file=sys.stderr)
+            print(f"error: {_one_line(line)}", file=sys.stderr)
         return 2
     except RigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` & co.
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("interrupted: no output was half-written", file=sys.stderr)
-        return 130
+    except OutputError as exc:
+        print(f"error: {_one_line(exc.strerror or exc)} (nothing written)", file=sys.stderr)
+        return 4
+    except OSError as exc:   # a study's or tune-force's file: the same one line, the same code
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {_one_line(where + (exc.strerror or str(exc)))}", file=sys.stderr)
+        return 4
     except Exception as exc:
         from .simulation import SimulationError
         if isinstance(exc, SimulationError):
-            print(f"error: {exc}", file=sys.stderr)
+            print(f"error: {_one_line(exc)}", file=sys.stderr)
             return 3
         raise
 

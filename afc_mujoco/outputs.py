@@ -1,6 +1,9 @@
-"""A run's outputs: every file is built once the simulation has finished and is
-written atomically (:func:`afc_mujoco.fileio.atomic_write`), so a failed or
-interrupted run leaves no half-written file.
+"""A run's outputs: every file is built once the simulation has finished, written
+into a private staging folder, and the folder is put in place as a whole
+(:class:`afc_mujoco.staging.StagedFolder`): a failed or interrupted command
+leaves the previous folder as it was, a re-run replaces it, old and new files
+never mix.  A run that diverged is listed with its error in ``metrics.json``
+and ``manifest.json``; the complete runs are written as usual.
 
 Files in the output folder (default ``runs/<scenario name>/``):
 
@@ -29,9 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics as _metrics
-from .fileio import atomic_write, versions
+from .fileio import versions
 from .rig.contract import TRACE_COLUMNS
 from .scenario import scenario_hash
+from .staging import StagedFolder
 
 __all__ = ["write_outputs", "manifest", "metrics_document", "timeseries_table"]
 
@@ -39,7 +43,8 @@ __all__ = ["write_outputs", "manifest", "metrics_document", "timeseries_table"]
 def manifest(result) -> dict:
     """manifest.json: versions, scenario hash, seed, wall times and the validated scenario."""
     sc = result.scenario
-    return {
+    failed = getattr(result, "failed", {})
+    doc = {
         "scenario": sc.name,
         "scenario_file": sc.source,
         "scenario_sha256": scenario_hash(sc),
@@ -52,6 +57,14 @@ def manifest(result) -> dict:
                  for k, r in result.runs.items()},
         "validated_scenario": sc.model_dump(mode="json"),
     }
+    if failed:
+        doc["runs"] = _in_scenario_order(sc, {**doc["runs"], **failed})
+        doc["failed_runs"] = list(failed)
+    return doc
+
+
+def _in_scenario_order(sc, runs: dict) -> dict:
+    return {k: runs[k] for k in sc.run_names() if k in runs}
 
 
 def metrics_document(result) -> dict:
@@ -60,6 +73,9 @@ def metrics_document(result) -> dict:
     doc = {"scenario": result.scenario.name,
            "runs": {k: {"controller": r.controller, "metrics": r.metrics} for k, r in result.runs.items()},
            "reductions": {}}
+    failed = getattr(result, "failed", {})
+    if failed:   # a diverged run: its kind and error where its metrics would be
+        doc["runs"] = _in_scenario_order(result.scenario, {**doc["runs"], **failed})
     for base in ("passive", "pid"):
         name = _metrics.find_baseline(base, list(by_run), kinds)
         if name is not None and len(by_run) > 1:
@@ -105,43 +121,50 @@ def _parquet(cols, names, values) -> bytes:
 
 
 def write_outputs(result, out_dir: Path, record: bool = True, models: dict | None = None) -> list[Path]:
-    """Write every output of a finished :class:`~afc_mujoco.simulation.Result`."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    """Write every output of a finished :class:`~afc_mujoco.simulation.Result` into ``out_dir``,
+    which is replaced as a whole once every file is complete.  Raises
+    :class:`~afc_mujoco.staging.OutputError` (one line naming the path) when a file
+    cannot be written; ``out_dir`` is then as it was."""
     sc = result.scenario
-    written = []
+    with StagedFolder(out_dir) as stage:
+        written = []
 
-    def put(name, data):
-        atomic_write(out_dir / name, data)
-        written.append(out_dir / name)
+        def put(name, data):
+            written.append(stage.write(name, data))
 
-    put("metrics.json", json.dumps(metrics_document(result), indent=2) + "\n")
-    cols, names, values = timeseries_table(result)
-    if sc.output.timeseries == "parquet":
-        put("timeseries.parquet", _parquet(cols, names, values))
-    else:
-        put("timeseries.csv", _csv(cols, names, values))
-    if result.comparison is not None:
-        md, csv = result.comparison
-        put("comparison.md", md)
-        put("comparison.csv", csv)
-    if sc.output.figures:
-        from .report import force_tracking_figure, responses_figure
-        put("responses.png", responses_figure(result))
-        png = force_tracking_figure(result)
-        if png is not None:
-            put("force_tracking.png", png)
-        from .report_intelligent import signals_figure
-        png = signals_figure(result)
-        if png is not None:
-            put("learning.png", png)
-        from .report_shaping import shaping_files
-        for name, data in shaping_files(result).items():   # vibration.json, psd.png, mass_estimate.png
-            put(name, data)
-    if record and sc.output.record:
-        from .recording import write_recording
-        models = models or {k: r.model for k, r in result.runs.items()}
-        written.append(write_recording(out_dir / "recording.rrd", sc.name, result.runs, models,
-                                       recording_id=f"{sc.name}-{scenario_hash(sc)[:16]}"))
-    put("manifest.json", json.dumps(manifest(result), indent=2) + "\n")
-    return written
+        put("metrics.json", json.dumps(metrics_document(result), indent=2) + "\n")
+        cols, names, values = timeseries_table(result)
+        if sc.output.timeseries == "parquet":
+            put("timeseries.parquet", _parquet(cols, names, values))
+        else:
+            put("timeseries.csv", _csv(cols, names, values))
+        if result.comparison is not None:
+            md, csv = result.comparison
+            put("comparison.md", md)
+            put("comparison.csv", csv)
+        if sc.output.figures:
+            from .report import force_tracking_figure, responses_figure
+            put("responses.png", responses_figure(result))
+            png = force_tracking_figure(result)
+            if png is not None:
+                put("force_tracking.png", png)
+            from .report_intelligent import signals_figure
+            png = signals_figure(result)
+            if png is not None:
+                put("learning.png", png)
+            from .report_shaping import shaping_files
+            for name, data in shaping_files(result).items():   # vibration.json, psd.png, mass_estimate.png
+                put(name, data)
+        if record and sc.output.record:
+            from .recording import write_recording
+            from .staging import OutputError
+            models = models or {k: r.model for k, r in result.runs.items()}
+            try:
+                write_recording(stage.target("recording.rrd"), sc.name, result.runs, models,
+                                recording_id=f"{sc.name}-{scenario_hash(sc)[:16]}")
+            except OSError as exc:
+                raise OutputError(exc.errno, f"cannot write {stage.out / 'recording.rrd'}: "
+                                             f"{exc.strerror or exc}") from None
+            written.append(stage.out / "recording.rrd")
+        put("manifest.json", json.dumps(manifest(result), indent=2) + "\n")
+    return [Path(out_dir) / p.name for p in written]

@@ -11,8 +11,9 @@ The default blueprint (built by :func:`blueprint`) puts the 3D view beside
 time-series panels of the four responses and the forces.  Geometry and styling
 are logged once as static; values go through ``send_columns`` in bulk (per-step
 ``log`` costs ~300 us, bulk columns are ~300x cheaper).  A private
-``RecordingStream`` is used, never the global one.  The file is written under a
-temporary name and renamed when complete.
+``RecordingStream`` is used, never the global one.  The file is written under an
+unpredictable temporary name that did not exist before, and renamed when
+complete; a failed or interrupted write removes it.
 
 Open it with ``rerun runs/<name>/recording.rrd`` (the viewer of rerun-sdk
 ==0.41.0, the version pinned and recorded in the manifest).
@@ -20,7 +21,9 @@ Open it with ``rerun runs/<name>/recording.rrd`` (the viewer of rerun-sdk
 
 from __future__ import annotations
 
+import errno
 import os
+import secrets
 from pathlib import Path
 
 import mujoco
@@ -95,19 +98,22 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
     """Write one .rrd with every run of a scenario.
 
     Args:
-      path: output file (.rrd); written as ``<path>.tmp`` then renamed.
+      path: output file (.rrd); written as ``.<name>.<random>.tmp`` beside it, then renamed.
       runs: run name -> :class:`afc_mujoco.simulation.RunResult`.
       models: run name -> compiled ``mujoco.MjModel`` of that run (geometry).
       recording_id: stable id (e.g. the scenario hash) so identical runs give
         recordings with the same id.
     """
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    rec = rr.RecordingStream("afc_mujoco", recording_id=recording_id or scenario_name,
-                             send_properties=False)
-    rec.save(str(tmp), default_blueprint=blueprint(list(runs)))
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(8)}.tmp")
+    # Claimed with O_EXCL first: the sink then writes a file of ours, never through a planted link.
+    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+    rec = None
     ok = False
     try:
+        rec = rr.RecordingStream("afc_mujoco", recording_id=recording_id or scenario_name,
+                                 send_properties=False)
+        rec.save(str(tmp), default_blueprint=blueprint(list(runs)))
         for i, (name, run) in enumerate(runs.items()):
             ts = run.timeseries
             model = models[name]
@@ -140,11 +146,38 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
                 rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=ts[extra]))
             road = f"/plots/road/{name}"
             rec.send_columns(road, indexes=[times], columns=rr.Scalars.columns(scalars=ts["z_r"]))
+        try:
+            rec.flush()
+        except RuntimeError as exc:    # the sink's writer thread failed (a full disk, an I/O error)
+            raise _sink_error(tmp, exc) from None
+        rec.disconnect()
+        rec = None
+        _check_written(tmp)
+        os.replace(tmp, path)
         ok = True
     finally:
-        rec.flush()
-        rec.disconnect()
+        if rec is not None:
+            rec.disconnect()
         if not ok:
             tmp.unlink(missing_ok=True)
-    os.replace(tmp, path)
     return path
+
+
+def _sink_error(tmp: Path, exc: Exception) -> OSError:
+    st = os.statvfs(tmp.parent)
+    if st.f_bavail * st.f_frsize < 1 << 20:
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))
+    return OSError(errno.EIO, f"the recording could not be written ({exc})", str(tmp))
+
+
+def _check_written(tmp: Path) -> None:
+    """The rerun sink reports no write error to Python: a file it could not finish
+    (a full disk) is found here by fsync and by its size."""
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+        size = os.fstat(fd).st_size
+    finally:
+        os.close(fd)
+    if size == 0:
+        raise OSError(errno.ENOSPC, "the recording could not be written (disk full?)", str(tmp))

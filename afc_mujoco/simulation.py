@@ -13,7 +13,9 @@ no strut), a :class:`~afc_mujoco.task.RigTask`, and a dm_control
 Timing convention (a sampled loop): the observation at t_k is read at the state
 of t_k with the command of the previous period still held, and the new command
 acts from t_k to t_{k+1} (zero-order hold).  Row k of the timeseries is the
-state at t_k and the command applied from t_k.
+state at t_k and the command applied from t_k.  With a computation latency
+(``[daq] latency``) the command computed at t_k acts from t_k + latency
+(the task holds the previous one until then; row k keeps the computed one).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from .faults import FaultSchedule
 from .rig import Diverged, RigPhysics
 from .rig.contract import TRACE_COLUMNS
 from .scenario import Scenario, make_scenario_road
-from .sensors import SensorModel
+from .sensors import SensorModel, needs_model
 from .task import RigTask
 
 __all__ = ["simulate", "simulate_run", "Result", "RunResult", "SimulationError"]
@@ -61,6 +63,8 @@ class Result:
     wall_time: float
     comparison: tuple[str, str] | None = None  # (markdown, csv)
     reductions: dict = field(default_factory=dict)
+    #: Runs that diverged (``simulate(..., keep_going=True)``): name -> {"controller", "error"}.
+    failed: dict[str, dict] = field(default_factory=dict)
 
 
 def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
@@ -78,8 +82,9 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
     n = sc.n_control_steps
     n_sub = sc.sim.n_sub_steps
     sensors = None
-    if not (sc.sensors.ideal and not sc.daq.bits):
-        sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, sc.seed)
+    if needs_model(sc.sensors, sc.daq):
+        sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, sc.seed, physics_dt=sc.sim.timestep,
+                              force_scale=getattr(getattr(adapter, "model", None), "force_scale", None))
     faults = FaultSchedule(sc.faults, adapter) if sc.faults else None
     task = RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter, sensors=sensors, faults=faults,
                    trace_physics_rate=sc.output.trace == "physics")
@@ -146,19 +151,29 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                      rig=rigp.as_dict(), wall_time=time.perf_counter() - t0, model=model)
 
 
-def simulate(sc: Scenario, progress: bool = False) -> Result:
-    """Run every controller of the scenario on the same road; compare them."""
+def simulate(sc: Scenario, progress: bool = False, keep_going: bool = False) -> Result:
+    """Run every controller of the scenario on the same road; compare them.
+
+    A run that diverges raises :class:`SimulationError`; with ``keep_going`` it is
+    recorded in ``Result.failed`` instead and the other runs go on (the
+    comparison is of the complete runs)."""
     t0 = time.perf_counter()
-    runs = {}
+    runs, failed = {}, {}
     names = sc.run_names()
     iterator = range(len(sc.controllers))
     if progress and len(names) > 1:
         from tqdm import tqdm
         iterator = tqdm(iterator, desc=sc.name, unit="run", leave=False)
     for i in iterator:
-        r = simulate_run(sc, i)
+        try:
+            r = simulate_run(sc, i)
+        except SimulationError as exc:
+            if not keep_going:
+                raise
+            failed[names[i]] = {"controller": sc.controllers[i].kind, "error": str(exc)}
+            continue
         runs[r.name] = r
-    result = Result(scenario=sc, runs=runs, wall_time=time.perf_counter() - t0)
+    result = Result(scenario=sc, runs=runs, wall_time=time.perf_counter() - t0, failed=failed)
     if len(runs) > 1:
         by_run = {k: r.metrics for k, r in runs.items()}
         kinds = {k: r.controller for k, r in runs.items()}
