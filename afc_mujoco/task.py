@@ -3,6 +3,8 @@
 One control step of ``control.Environment``::
 
     before_step   the actuator command (the action) is handed to the actuator
+                  (through the D/A converter; with a computation latency it is
+                  queued and switched in at the physics step it is due)
     physics.step  n_sub RK4 steps of the mechanics *and* the actuator states;
                   the stage callback below runs at every RK4 stage
     after_step    one row of the ground-truth trace is stored
@@ -29,6 +31,7 @@ RK4's four calls per step have no side effects.
 from __future__ import annotations
 
 import contextlib
+from collections import deque
 
 import mujoco
 import numpy as np
@@ -58,6 +61,7 @@ class RigTask(control.Task):
         self._sensors = sensors      # afc_mujoco.sensors.SensorModel or None (ideal)
         self._faults = faults        # afc_mujoco.faults.FaultSchedule or None
         n_phys = n_control_steps * n_sub_steps
+        self._n_sub = n_sub_steps
         self._half = 0.5 * physics_timestep
         self._inv_half = 1.0 / self._half
         t_half = np.arange(2 * n_phys + 4) * self._half
@@ -74,6 +78,7 @@ class RigTask(control.Task):
         #: Raw ground truth, one row per sample (fields ``rig.physics.TRACE_ROW``).
         self.trace = np.zeros((self._n, len(TRACE_ROW)))
         self._k = 0
+        self._latency_setup(n_sub_steps)
 
     # ---- dm_control hooks -------------------------------------------------
     def initialize_episode(self, physics):
@@ -83,6 +88,9 @@ class RigTask(control.Task):
         self._adapter.initialize(physics)
         if self._faults is not None:
             self._faults.reset()
+        if self._sensors is not None:
+            self._sensors.reset()
+        self._latency_setup(self._n_sub)
         self._k = 0
 
     def before_step(self, action, physics):
@@ -90,7 +98,36 @@ class RigTask(control.Task):
             self._faults.before_step(physics.data.ptr.time, physics)
         if self._sensors is not None:
             action = self._sensors.dac(action, self._adapter.command_range)
+            if self._queue is not None:
+                self._delay(action, physics)
+                return
         self._adapter.apply(action, physics)
+
+    # ---- computation latency -------------------------------------------------
+    def _latency_setup(self, n_sub_steps: int):
+        steps = self._sensors.latency_steps if self._sensors is not None else 0
+        self._queue = None
+        if steps:
+            # the command of t_k acts from t_k + q control periods + r physics steps
+            self._lag_q, self._lag_r = divmod(steps, n_sub_steps)
+            self._queue = deque([0.0] * (self._lag_q + 1), maxlen=self._lag_q + 1)
+            self._pending = None
+            self._sub = 0
+
+    def _delay(self, action, physics):
+        self._queue.append(action)
+        due = self._queue[0]
+        if self._lag_r == 0:
+            self._adapter.apply(due, physics)
+        else:  # the previous command holds for r more physics steps
+            self._pending = due
+            self._sub = 0
+
+    def _latency_substep(self, physics):
+        self._sub += 1
+        if self._sub == self._lag_r and self._pending is not None:
+            self._adapter.apply(self._pending, physics)
+            self._pending = None
 
     def after_step(self, physics):
         if self._k + 1 < self._n:
@@ -125,8 +162,25 @@ class RigTask(control.Task):
         """Store row 0 (call right after env.reset())."""
         self._k = 0
         physics.trace_row(self.trace[0])
+        hooks = []
         if self.every_physics:
-            physics.substep_hook = lambda: self.after_step(physics)
+            hooks.append(lambda: self.after_step(physics))
+        s = self._sensors
+        if s is not None and s.filters:  # the analogue filters see every physics step
+            adapter = self._adapter
+            if s.pressure:
+                hooks.append(lambda: s.analog_step(physics.readings(), adapter.pressure_force(physics)))
+            else:
+                hooks.append(lambda: s.analog_step(physics.readings()))
+        if self._queue is not None and self._lag_r:
+            hooks.append(lambda: self._latency_substep(physics))
+        if len(hooks) == 1:
+            physics.substep_hook = hooks[0]
+        elif hooks:
+            def substep():
+                for hook in hooks:
+                    hook()
+            physics.substep_hook = substep
 
     def columns(self, physics, f_cmd: np.ndarray) -> dict[str, np.ndarray]:
         """The trace as named columns (TRACE_COLUMNS), SI units."""
