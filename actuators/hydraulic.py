@@ -26,6 +26,18 @@ alpha = 4.515e12 N/m^5 where Alleyne & Hedrick (1995) use 4.515e13; the default
 is the literature value and ``hydraulic_seed_printed.toml`` (or the override
 ``alpha=4.515e12``) gives the printed one.
 
+Seal friction (``friction_stiffness`` > 0; off in the shipped sets, as in the
+seed's model): a third state F_f [N], the Dahl-type friction of the pneumatic
+cylinder (see ``pneumatic``),
+
+    F_f' = sigma (x' - |x'| F_f / (F_c + b |x'|)),     f_a = A P_L - F_f,
+
+whose steady state at constant stroke velocity is F_c sgn(x') + b x'.  Low-
+friction servo-cylinder seals on a 20 mm ram hold F_c ~ 50-150 N (typical
+data-sheet breakaway of PTFE servo seals); the pressure transducers do not see
+it (``pressure_force`` is A P_L), a load cell does.  Off, the model has its two
+states and the same arithmetic as without the option.
+
 Bounds and choices where the seed is silent:
 
 * |P_L| <= P_s: eq. (3) assumes chamber pressures between return (0) and
@@ -79,6 +91,9 @@ class HydraulicParams:
     valve_time_constant: float = spec("s", ">0", "servo-valve time constant tau")
     valve_gain: float = spec("m/A", ">0", "servo-valve gain k_v")
     spool_travel_max: float = spec("m", ">0", "spool stop x_v,max")
+    friction_coulomb: float = spec("N", ">=0", "seal Coulomb friction F_c")
+    friction_viscous: float = spec("N s/m", ">=0", "seal viscous friction b")
+    friction_stiffness: float = spec("N/m", ">=0", "Dahl pre-sliding stiffness sigma (0: no friction state)")
 
 
 @register_model("hydraulic")
@@ -102,6 +117,16 @@ class HydraulicActuator:
         self.command_range = (-i_max, i_max)
         self.state_bounds = ((-p.supply_pressure, p.supply_pressure),
                              (-p.spool_travel_max, p.spool_travel_max))
+        self.friction = p.friction_stiffness > 0.0
+        if self.friction:
+            if not p.friction_coulomb > 0.0:
+                raise ValueError("parameter 'friction_coulomb' must be > 0 [N] with friction_stiffness > 0")
+            self.n_states = 3
+            self.state_names = self.state_names + ("F_f [N]",)
+            self.state_bounds = self.state_bounds + ((-math.inf, math.inf),)
+            self._fr = (p.friction_stiffness, p.friction_coulomb, p.friction_viscous)
+            self.derivative = self._derivative_friction
+            self.force = self._force_friction
         self._k = (p.beta, p.alpha * p.piston_area, p.gamma, p.supply_pressure,
                    1.0 / p.valve_time_constant, p.valve_gain, i_max, p.spool_travel_max)
         self._area = p.piston_area
@@ -126,12 +151,13 @@ class HydraulicActuator:
         """Typical points for ``recommended_timestep``: |P_L| <= 0.9 P_s, spool at 0 or stop."""
         ps, xm = self.params.supply_pressure, self.params.spool_travel_max
         i_max = self.command_range[1]
-        return [dict(states=[pl * ps, xv * xm], command=xv * i_max, stroke_velocity=0.1)
+        extra = [0.0] if self.friction else []
+        return [dict(states=[pl * ps, xv * xm] + extra, command=xv * i_max, stroke_velocity=0.1)
                 for pl in (-0.9, 0.0, 0.5, 0.9) for xv in (-1.0, 0.0, 1.0)]
 
     def initial_state(self, stroke: float = 0.0) -> list[float]:
-        """Zero load pressure, spool centred: at rest with zero current (zero force)."""
-        return [0.0, 0.0]
+        """Zero load pressure, spool centred (no friction): at rest with zero current (zero force)."""
+        return [0.0, 0.0, 0.0] if self.friction else [0.0, 0.0]
 
     def derivative(self, states, command, stroke, stroke_velocity):
         """[P_L' [Pa/s], x_v' [m/s]] for i_v [A] and stroke velocity [m/s] (stroke unused)."""
@@ -154,6 +180,21 @@ class HydraulicActuator:
     def force(self, states):
         """f_a = A P_L [N]."""
         return self._area * states[0]
+
+    def _derivative_friction(self, states, command, stroke, stroke_velocity):
+        """[P_L', x_v', F_f' [N/s]]: the two-state derivative plus the seal friction's."""
+        if type(states) is _ndarray:
+            states = states.tolist()
+        out = HydraulicActuator.derivative(self, states[:2], command, stroke, stroke_velocity)
+        sigma, f_c, b_v = self._fr
+        v = float(stroke_velocity)
+        av = abs(v)
+        out.append(sigma * (v - av * states[2] / (f_c + b_v * av)))
+        return out
+
+    def _force_friction(self, states):
+        """f_a = A P_L - F_f [N]."""
+        return self._area * states[0] - states[2]
 
     def pressure_force(self, states):
         """(A P_L [N], A, A [m^2]): the load pressure times the ram area."""
