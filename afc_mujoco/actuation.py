@@ -156,6 +156,10 @@ class ModelStrut:
         self.command_name = model.command_name
         self.command_range = max(abs(model.command_range[0]), abs(model.command_range[1]))
         self._param_set, self._params = param_set, dict(params or {})
+        #: The model of the parameter file alone (no overrides): what a
+        #: controller's design may know of the strut -- an override is the
+        #: plant deviating from its data sheet.
+        self.design = actuators.load(model.name, param_set) if params else model
         self.lost = False
         # The callbacks look the model's functions up here, so a fault can swap
         # the model (a supply-pressure drop) without reinstalling them.

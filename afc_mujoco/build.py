@@ -104,5 +104,5 @@ def run_parts(sc, ctrl_cfg, force_loop=None):
     loop = None
     if isinstance(adapter, actuation.ModelStrut):
         loop = force_loop(adapter.model) if force_loop is not None else \
-            ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep)
+            ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep, design=adapter.design)
     return model, adapter, controller, loop

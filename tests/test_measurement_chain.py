@@ -156,3 +156,17 @@ def test_same_seed_same_numbers_with_the_lab_chain():
     b = simulate_run(load_scenario(path, sets), 1).timeseries
     for key in a:
         assert np.array_equal(a[key], b[key], equal_nan=True), key
+
+
+def test_flow_feedforward_uses_the_nominal_strut_not_the_plant_override():
+    from afc_mujoco.build import run_parts
+    path = os.path.join(SEED, "headline_hydraulic_bump_4cm.toml")
+    sets = ["actuator.params={ gamma = 1.2e9, supply_pressure = 9.0e6 }"]
+    sc = load_scenario(path, sets)
+    _, adapter, _, loop = run_parts(sc, sc.controllers[2])
+    assert adapter.model.params.gamma == 1.2e9                 # the plant deviates
+    assert loop._flow_ff.__self__.params.gamma == 1.545e9      # the loop knows the data sheet
+    assert loop.f_ref == pytest.approx(3.35e-4 * 10342500.0)
+    sc = load_scenario(path, sets + ["force_loop.feedforward=plant"])
+    _, _, _, loop = run_parts(sc, sc.controllers[2])
+    assert loop._flow_ff.__self__.params.gamma == 1.2e9

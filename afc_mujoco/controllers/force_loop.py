@@ -28,7 +28,11 @@ that flow,
     x_ff = α A v / (γ sqrt(P_s - sgn(v) P_L')),   u_ff = x_ff / k_v,
 
 with v the suspension velocity from the LVDT (first-order filtered
-difference, ``tau_v``) and P_L' = f_act/A from the load cell.
+difference, ``tau_v``) and P_L' = f_act/A from the load cell.  Its constants
+(A, α, γ, P_s, k_v, the valve lag) are the *nominal* ones of the actuator's
+parameter file (``feedforward = "nominal"``, the default): a plant override
+(``[actuator] params``) is the strut deviating from its data sheet and does not
+leak into the controller; ``"plant"`` gives the loop the plant's exact values.
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ class ForceLoopParams(ParamsBase):
     compensation: Literal["none", "flow"] = Field("none", description="hydraulic flow feed-forward")
     tau_v: float = Field(0.02, gt=0, description="crossover of the suspension-velocity complementary filter [s]")
     flow_gain: float = Field(1.0, ge=0, description="fraction of the stroke flow the feed-forward supplies [-]")
+    feedforward: Literal["nominal", "plant"] = Field("nominal", description="flow feed-forward from the parameter file's values or the plant's exact ones")
 
 
 def flow_refusal(model) -> str:
@@ -60,9 +65,13 @@ def flow_refusal(model) -> str:
 class ForceLoop:
     """``__call__(f_cmd, obs) -> valve command`` for one actuator model."""
 
-    def __init__(self, params: ForceLoopParams, model, dt: float):
+    def __init__(self, params: ForceLoopParams, model, dt: float, design=None):
+        """model: the plant's actuator model; design: the parameter file's (nominal)
+        model that the flow feed-forward uses (default: model); dt: control period [s]."""
         self.p = params
         self.model = model
+        if params.feedforward == "nominal" and design is not None:
+            model = design  # every constant of the loop (F_ref, u_max, feed-forward) is the design's
         self.dt = dt
         self.f_ref = model.force_scale
         self.u_max = max(abs(model.command_range[0]), abs(model.command_range[1]))
