@@ -51,7 +51,7 @@ def resolve_mjcf(name: str | Path, relative_to: Path | None = None) -> Path:
 
 #: Folders of scenarios/ that hold study files (sweeps, identification,
 #: optimisation) rather than scenarios.
-STUDY_FOLDERS = ("sweeps", "studies")
+STUDY_FOLDERS = ("sweeps", "studies", "league")
 
 
 def resolve_named(name: str | Path, *folders: str) -> Path:

@@ -1,0 +1,76 @@
+"""``afc-mujoco league``: the subcommand (wired into :mod:`afc_mujoco.cli` by ``add_cli``)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+from pathlib import Path
+
+from ... import assets
+from ...errors import ScenarioError
+from ..common import add_study_arguments, progress_log
+from ..executors import EXECUTOR_HELP, ExecutorError, make_executor
+from .config import load_league
+from .report import write_league_outputs
+from .run import LeagueResult, run_league
+
+__all__ = ["add_cli", "cli_main", "unmeetable"]
+
+
+def add_cli(subparsers) -> argparse.ArgumentParser:
+    """Add the ``league`` subcommand to an argparse subparsers object."""
+    p = subparsers.add_parser("league", help="every scheme tuned under one budget, then compared on unseen roads",
+                              description="Tune every scheme of a suite with the same optimiser, budget, objective "
+                                          "and limits on its training roads, then evaluate the tuned gains on its "
+                                          "test roads and plant changes (scenarios/README.md, League suites).")
+    add_study_arguments(p, "scenarios/league/default.toml", "--set tuning.generations=1")
+    p.add_argument("--executor", default="process", metavar="SPEC",
+                   help=f"{EXECUTOR_HELP}; every file but manifest.json is identical whatever it is")
+    p.set_defaults(func=cli_main)
+    return p
+
+
+def unmeetable(res: LeagueResult) -> str | None:
+    """A line naming the limits when no scheme but passive meets them on the training roads, else None."""
+    spec = res.league.spec
+    active = [s.name for s in spec.schemes if s.kind != "passive"]
+    if not active or any(res.feasible(n) for n in active):
+        return None
+    parts = []
+    for k, lim in spec.limits.items():
+        excess = {n: res.train_check[n]["constraints"].get(k, float("inf")) for n in active}
+        best = min(excess, key=excess.get)
+        if excess[best] > 0:
+            parts.append(f"{k} <= {lim:g} (closest: {best}, {100 * excess[best]:.3g} % over)")
+    failed = [n for n in active if not res.train_check[n]["ok"]]
+    why = ", ".join(parts) if parts else f"every run failed ({', '.join(failed)})"
+    return f"{res.league.source}: limits: no scheme meets them on the training roads: {why}"
+
+
+def cli_main(args) -> int:
+    """Run ``afc-mujoco league``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
+    lg = load_league(assets.resolve_named(args.study, "league"), args.overrides)
+    try:
+        ex = make_executor(args.executor)
+    except ExecutorError as exc:
+        raise ScenarioError([str(exc)]) from None
+    log = progress_log(args)
+    log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each on "
+        f"{len(lg.spec.train)} training roads; executor {getattr(ex, 'describe', args.executor)}")
+    try:
+        res = run_league(lg, ex, log)
+    finally:
+        ex.shutdown(wait=True)
+    line = unmeetable(res)
+    if line:
+        raise ScenarioError([line])
+    out = args.out if args.out is not None else Path("runs") / lg.spec.name
+    command = "afc-mujoco league " + " ".join([shlex.quote(str(args.study))]
+                                               + [f"--set {shlex.quote(o)}" for o in args.overrides])
+    files = write_league_outputs(res, out, command)
+    ranked = [n for n in (s.name for s in lg.spec.schemes) if res.feasible(n)]
+    print(f"{len(lg.spec.schemes)} schemes ({len(lg.spec.schemes) - len(ranked)} infeasible), "
+          f"{sum(len(t.evaluations) for t in res.tuning.values())} tuning evaluations, "
+          f"{len(res.test)} test runs in {res.wall_time:.1f} s ({res.executor})")
+    print(f"wrote {len(files)} files to {out}/ (league table: {out / 'report.md'})")
+    return 0

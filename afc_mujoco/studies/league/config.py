@@ -1,0 +1,320 @@
+"""The league suite file: its validated model, and loading it into the cases it runs.
+
+See :mod:`afc_mujoco.studies.league` for the format and what is run.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional
+
+from pydantic import Field, PositiveFloat, field_validator, model_validator
+
+from ...errors import ScenarioError
+from ...metrics import METRIC_KEYS
+from ...scenario import apply_overrides, parse_scenario
+from ...strict import Strict
+from ...tomlio import toml_value
+from ..common import read_study
+
+__all__ = ["LIMIT_METRICS", "SCORE_METRICS", "Gain", "Scheme", "RoadCase", "Plant", "Tuning", "Claim",
+           "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL"]
+
+#: What a limit may bound: every metric but lift-off time, and the peak force command
+#: |f_cmd| [N] (the controller's demand, before the strut; "command within range").
+LIMIT_METRICS = tuple(k for k in METRIC_KEYS if k != "lift_off_time") + ("f_cmd_peak",)
+#: What the objective may weigh (ratios to passive: passive must not be zero).
+SCORE_METRICS = ("body_disp_rms", "body_disp_peak", "body_acc_rms", "body_acc_peak", "body_acc_wk_rms",
+                 "susp_defl_rms", "susp_defl_peak", "tyre_defl_rms", "tyre_defl_peak", "dynamic_tyre_load_ratio")
+NAME = r"^[A-Za-z0-9_.-]+$"
+#: The plant as designed (no change); always evaluated, first.
+NOMINAL = "nominal"
+#: Road kinds drawn from a seed: the same table with another seed is another road.
+RANDOM_ROADS = ("iso8608",)
+
+
+def is_afc(kind: str) -> bool:
+    """Whether a controller kind carries an AFC loop (every such kind has "afc" in its name)."""
+    return "afc" in kind
+
+
+class Gain(Strict):
+    key: str = Field(..., pattern=r"^[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*$",
+                     description="key of the scheme's controller table, e.g. kp or pid.kp")
+    low: float = Field(..., description="lower bound [unit of the key]")
+    high: float = Field(..., description="upper bound [unit of the key]")
+    scale: Literal["linear", "log"] = Field("linear", description="how the optimiser's [0, 1] maps onto the bounds")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not (math.isfinite(self.low) and math.isfinite(self.high) and self.high > self.low):
+            raise ValueError(f"{self.key}: need finite low < high, got low = {self.low}, high = {self.high}")
+        if self.scale == "log" and self.low <= 0:
+            raise ValueError(f"{self.key}: a log scale needs low > 0, got {self.low}")
+        return self
+
+    def value(self, u: float) -> float:
+        """The gain at the optimiser's coordinate u in [0, 1] [unit of the key]."""
+        u = min(1.0, max(0.0, float(u)))
+        if self.scale == "log":
+            return float(math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low))))
+        return float(self.low + u * (self.high - self.low))
+
+
+class Scheme(Strict):
+    name: str = Field(..., pattern=NAME, description="run name in the league")
+    controller: dict = Field(..., description="the [[controllers]] table of the scheme (kind and fixed keys)")
+    tune: list[Gain] = Field(default_factory=list, description="tuned keys; none: run as given (a reference)")
+    note: str = ""
+
+    @field_validator("controller")
+    @classmethod
+    def _kind(cls, v):
+        if not isinstance(v.get("kind"), str):
+            raise ValueError("needs a kind")
+        if "name" in v:
+            raise ValueError("name: set the scheme's name, not the controller's")
+        return v
+
+    @field_validator("tune")
+    @classmethod
+    def _unique(cls, v):
+        keys = [g.key for g in v]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        if dup:
+            raise ValueError(f"keys must be unique: {dup} repeated")
+        return v
+
+    @property
+    def kind(self) -> str:
+        return self.controller["kind"]
+
+
+class RoadCase(Strict):
+    name: str = Field(..., pattern=NAME)
+    duration: PositiveFloat = Field(..., description="simulated time [s]")
+    seed: int = Field(0, ge=0, description="the case's scenario seed (a random road draws from it)")
+    road: dict = Field(..., description="the [road] table")
+
+
+class Plant(Strict):
+    """A plant change the designs did not know: scenario overrides, absolute or relative to nominal."""
+
+    name: str = Field(..., pattern=NAME)
+    set: list[str] = Field(default_factory=list, description="key=value overrides")
+    scale: dict[str, PositiveFloat] = Field(default_factory=dict, description="key -> factor on its nominal value")
+    add: dict[str, float] = Field(default_factory=dict, description="key -> offset to its nominal value [its unit]")
+
+    @model_validator(mode="after")
+    def _some(self):
+        if not (self.set or self.scale or self.add):
+            raise ValueError("a plant change needs set, scale or add")
+        return self
+
+
+class Tuning(Strict):
+    method: Literal["ga", "de"] = Field("ga", description="pymoo single-objective GA or DE, constrained")
+    population: int = Field(8, ge=2, description="individuals per generation")
+    generations: int = Field(4, ge=0, description="generations after the initial one")
+    objective: dict[str, PositiveFloat] = Field({"body_acc_rms": 1.0, "body_disp_rms": 1.0},
+                                                description="metric -> weight of its ratio to passive")
+    penalty: PositiveFloat = Field(100.0, description="objective of a failed evaluation")
+
+    @field_validator("objective")
+    @classmethod
+    def _metrics(cls, v):
+        if not v:
+            raise ValueError("needs at least one metric")
+        for k in v:
+            if k not in SCORE_METRICS:
+                raise ValueError(f"unknown metric {k!r}; known: {', '.join(SCORE_METRICS)}")
+        return v
+
+    @property
+    def budget(self) -> int:
+        """Evaluations per tuned scheme (each on every training road)."""
+        return self.population * (self.generations + 1)
+
+
+class Claim(Strict):
+    """The claim put beside what was measured (the seed's: > 70 % vs passive, ~50 % vs PID)."""
+
+    vs_passive: float = Field(70.0, description="claimed reduction vs passive [%]")
+    vs_baseline: float = Field(50.0, description="claimed reduction vs the best tuned non-AFC baseline [%]")
+    metrics: list[str] = Field(["body_acc_rms", "body_disp_rms"], min_length=1)
+    source: str = "the seed: body acceleration and displacement reduced > 70 % vs passive and ~50 % vs PID"
+
+
+class LeagueSuite(Strict):
+    name: str = Field(..., pattern=NAME, description="also the default output folder runs/<name>/")
+    description: str = ""
+    seed: int = Field(0, ge=0, description="seed of the optimiser (the same for every scheme)")
+    base: dict = Field(default_factory=dict, description="scenario keys shared by every case (sim, rig, actuator...)")
+    tuning: Tuning = Tuning()
+    limits: dict[str, PositiveFloat] = Field(default_factory=dict, description="metric -> upper bound")
+    train: list[RoadCase] = Field(..., min_length=1)
+    test: list[RoadCase] = Field(..., min_length=1)
+    plants: list[Plant] = Field(default_factory=list)
+    schemes: list[Scheme] = Field(..., min_length=2)
+    claim: Claim = Claim()
+    figures: bool = True
+
+    @field_validator("limits")
+    @classmethod
+    def _limits(cls, v):
+        for k in v:
+            if k not in LIMIT_METRICS:
+                raise ValueError(f"unknown metric {k!r}; known: {', '.join(LIMIT_METRICS)}")
+        return v
+
+    @field_validator("base")
+    @classmethod
+    def _base(cls, v):
+        bad = sorted(set(v) & {"name", "duration", "seed", "road", "controllers", "faults"})
+        if bad:
+            raise ValueError(f"{', '.join(bad)}: set per road, scheme or plant, not in base")
+        return v
+
+    @model_validator(mode="after")
+    def _names(self):
+        for what, items in (("schemes", self.schemes), ("plants", self.plants),
+                            ("train/test roads", self.train + self.test)):
+            names = [x.name for x in items]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ValueError(f"{what}: names must be unique: {dup} repeated")
+        if NOMINAL in [p.name for p in self.plants]:
+            raise ValueError(f"plants: {NOMINAL!r} is the unchanged plant, always run; pick another name")
+        if not any(s.kind == "passive" for s in self.schemes):
+            raise ValueError("schemes: needs a passive scheme (the reference of every ratio)")
+        return self
+
+
+@dataclass
+class League:
+    """A validated suite, its plants resolved to overrides, ready to run."""
+
+    spec: LeagueSuite
+    source: str
+    base_dir: str
+    sha256: str
+    plant_overrides: dict[str, list[str]] = field(default_factory=dict)   # nominal first
+
+    @property
+    def passive(self) -> Scheme:
+        return next(s for s in self.spec.schemes if s.kind == "passive")
+
+    def raw(self, scheme: Scheme, road: RoadCase, plant: str = NOMINAL, x=None) -> dict:
+        """The scenario of one case: base, road, the scheme with gains ``x`` (optimiser coordinates
+        in [0, 1]; None: as given), then the plant change."""
+        raw = copy.deepcopy(self.spec.base)
+        raw.update(name=f"{self.spec.name}.{scheme.name}.{road.name}.{plant}", duration=road.duration,
+                   seed=road.seed, road=copy.deepcopy(road.road),
+                   controllers=[dict(copy.deepcopy(scheme.controller), name=scheme.name)])
+        sets = gain_overrides(scheme, x) + self.plant_overrides[plant]
+        if sets:
+            raw = apply_overrides(raw, sets, source=f"{self.source}: {scheme.name} on {road.name} ({plant})")
+        return raw
+
+
+def gain_overrides(scheme: Scheme, x) -> list[str]:
+    """``controllers.0.<key>=<value>`` for the gains at coordinates ``x`` (exact TOML floats)."""
+    if x is None:
+        return []
+    return [f"controllers.0.{g.key}={toml_value(g.value(u))}" for g, u in zip(scheme.tune, x)]
+
+
+def _nominal(base: dict, key: str) -> float:
+    """The nominal value of a rig or actuator parameter, as the base scenario has it."""
+    parts = key.split(".")
+    if parts[0] == "rig" and len(parts) == 2:
+        rig = base.get("rig", {})
+        if parts[1] in rig:
+            return float(rig[parts[1]])
+        from ...rig import load_param_set
+        values = load_param_set(rig.get("param_set", "alleyne_hedrick"))
+        if parts[1] in values:
+            return float(values[parts[1]])
+    elif parts[:2] == ["actuator", "params"] and len(parts) == 3:
+        act = base.get("actuator", {})
+        if parts[2] in act.get("params", {}):
+            return float(act["params"][parts[2]])
+        from actuators.parameters import param_file
+        path = param_file(act.get("kind", "ideal"), act.get("param_set") or "default")
+        if path.is_file():
+            with path.open("rb") as f:
+                values = tomllib.load(f)
+            if parts[2] in values:
+                return float(values[parts[2]])
+    raise ValueError(f"{key}: no nominal value (rig.<parameter> or actuator.params.<parameter> of the base)")
+
+
+def _same_road(a: tuple, b: tuple) -> bool:
+    """Same validated road (kind and parameters); a random road only with the same seed too."""
+    (ka, pa, sa), (kb, pb, sb) = a, b
+    return ka == kb and pa == pb and (ka not in RANDOM_ROADS or sa == sb)
+
+
+def load_league(path: str | Path, overrides: list[str] | None = None) -> League:
+    """Read and validate a suite: every road, every plant and every scheme at its bounds build a
+    valid scenario; train and test roads do not overlap.  Raises ScenarioError naming file and key."""
+    path = Path(path)
+    spec = read_study(path, overrides, LeagueSuite)
+    src = str(path)
+    lg = League(spec, src, str(path.parent.resolve()),
+                hashlib.sha256(json.dumps(spec.model_dump(mode="json"), sort_keys=True).encode()).hexdigest(),
+                {NOMINAL: []})
+    errors: list[str] = []
+    plants: dict[str, list[str]] = {NOMINAL: []}
+    for i, p in enumerate(spec.plants):
+        sets = list(p.set)
+        try:
+            sets += [f"{k}={toml_value(_nominal(spec.base, k) * f)}" for k, f in p.scale.items()]
+            sets += [f"{k}={toml_value(_nominal(spec.base, k) + d)}" for k, d in p.add.items()]
+        except ValueError as exc:
+            errors.append(f"{src}: plants.{i}: {exc}")
+            continue
+        plants[p.name] = sets
+    lg.plant_overrides = plants
+    if errors:
+        raise ScenarioError(errors)
+
+    def check(raw_fn, where: str):
+        try:
+            return parse_scenario(raw_fn(), source=f"{src}: {where}", base_dir=Path(lg.base_dir))
+        except ScenarioError as exc:
+            errors.extend(exc.messages)
+        return None
+
+    roads = {}
+    for group, items in (("train", spec.train), ("test", spec.test)):
+        for i, r in enumerate(items):
+            sc = check(lambda: lg.raw(lg.passive, r), f"{group}.{i} ({r.name})")
+            if sc is not None:
+                roads[(group, r.name)] = (sc.road.kind, json.dumps(sc.road_params(), sort_keys=True, default=str),
+                                          sc.road_seed())
+    for tr in spec.train:
+        for te in spec.test:
+            a, b = roads.get(("train", tr.name)), roads.get(("test", te.name))
+            if a is not None and b is not None and _same_road(a, b):
+                errors.append(f"{src}: test: road {te.name!r} is the training road {tr.name!r}: "
+                              "train and test roads must not overlap")
+    strut = next((s for s in spec.schemes if s.kind != "passive"), lg.passive)
+    for name in list(plants)[1:]:
+        check(lambda: lg.raw(strut, spec.train[0], name), f"plants ({name})")
+    for i, s in enumerate(spec.schemes):
+        for u in (0.0, 0.5, 1.0):
+            before = len(errors)
+            check(lambda: lg.raw(s, spec.train[0], x=[u] * len(s.tune)),
+                  f"schemes.{i} ({s.name}" + (f", tune at {u:g} of its bounds)" if s.tune else ")"))
+            if len(errors) > before or not s.tune:
+                break
+    if errors:
+        raise ScenarioError(list(dict.fromkeys(errors)))
+    return lg

@@ -1,0 +1,249 @@
+"""Running a league: every scheme tuned on the training roads in lock step (one executor map per
+generation), then every tuned scheme on every test road under every plant (one map)."""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from concurrent import futures as cf
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ...errors import ScenarioError
+from ...metrics import METRIC_KEYS
+from ..common import one_line
+from ..executors import make_executor
+from .config import NOMINAL, League, RoadCase, Scheme
+
+__all__ = ["CaseTask", "evaluate_case", "score", "violations", "SchemeTuning", "LeagueResult", "run_league"]
+
+# MuJoCo callbacks are process-global: one simulation per process, even on a threaded Dask worker.
+_SIM_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class CaseTask:
+    """One simulation, what a worker receives: a scenario (one run) and where it came from."""
+
+    raw: dict
+    source: str
+    base_dir: str
+    road: str
+    phase: str          # "reference" (passive on the training roads), "tuning" or "test"
+
+
+def evaluate_case(task: CaseTask) -> dict:
+    """Worker: {"status": "ok"|"failed", "metrics": {...}|None, "message": str, "wall_time": s}.
+
+    The metrics are those of :mod:`afc_mujoco.metrics` plus ``f_cmd_peak``, the peak force
+    command [N].  A case that fails (invalid, diverged, non-finite) is recorded, never raised."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    from ...scenario import parse_scenario
+    from ...simulation import SimulationError, simulate_run
+    with _SIM_LOCK:
+        t0 = time.perf_counter()
+        try:
+            run = simulate_run(parse_scenario(task.raw, source=task.source, base_dir=Path(task.base_dir)), 0)
+        except (SimulationError, ScenarioError, ArithmeticError, ValueError) as exc:
+            return {"status": "failed", "metrics": None, "message": one_line(exc)[:500],
+                    "wall_time": time.perf_counter() - t0}
+        m = {k: (math.nan if run.metrics[k] is None else float(run.metrics[k])) for k in METRIC_KEYS}
+        m["f_cmd_peak"] = float(np.max(np.abs(run.timeseries["f_cmd"])))
+        bad = sorted(k for k, v in m.items() if not math.isfinite(v) and k != "lift_off_time")
+        status, msg = ("failed", f"non-finite metric(s) {bad}") if bad else ("ok", "")
+        return {"status": status, "metrics": m, "message": msg, "wall_time": time.perf_counter() - t0}
+
+
+def score(metrics: dict, passive: dict, weights: dict[str, float]) -> float:
+    """The objective of one road: the weighted mean of metric / passive metric [-] (1 = passive)."""
+    total = sum(weights.values())
+    return sum(w * metrics[k] / passive[k] for k, w in weights.items()) / total
+
+
+def violations(per_road: list[dict], limits: dict[str, float]) -> dict[str, float]:
+    """Per limit, the worst relative excess over the roads (max metric / limit − 1; <= 0 is met)."""
+    return {k: max(m[k] for m in per_road) / lim - 1.0 for k, lim in limits.items()}
+
+
+@dataclass
+class SchemeTuning:
+    """One scheme's tuning: every evaluation, and the point chosen."""
+
+    scheme: Scheme
+    evaluations: list[dict] = field(default_factory=list)   # {"x", "gains", "objective", "violation", "ok", ...}
+    best: int | None = None                                   # index into evaluations (None: not tuned)
+
+    @property
+    def tuned(self) -> bool:
+        return bool(self.scheme.tune)
+
+    @property
+    def x(self):
+        return None if self.best is None else self.evaluations[self.best]["x"]
+
+    @property
+    def gains(self) -> dict[str, float]:
+        return {} if self.best is None else self.evaluations[self.best]["gains"]
+
+
+@dataclass
+class LeagueResult:
+    league: League
+    reference: dict[str, dict]                 # passive metrics per training road
+    tuning: dict[str, SchemeTuning]            # per scheme, in suite order
+    test: dict[tuple[str, str, str], dict]     # (scheme, road, plant) -> evaluate_case result
+    train_check: dict[str, dict]               # per scheme: chosen gains on the training roads (objective, violations)
+    tuning_roads: list[dict]                   # every distinct road table the tuning simulated
+    executor: str
+    wall_time: float
+    times: dict[str, float] = field(default_factory=dict)
+
+    def feasible(self, scheme: str) -> bool:
+        """Whether the scheme, with its chosen gains, meets every limit on the training roads."""
+        c = self.train_check[scheme]
+        return c["ok"] and c["violation"] <= 0.0
+
+
+def _map(ex, tasks: list[CaseTask]) -> list[dict]:
+    """All tasks on the executor at once, results in task order (never completion order)."""
+    futures = [ex.submit(evaluate_case, t) for t in tasks]
+    # A worker that dies (or cannot import the package) raises here: a league with missing cases
+    # would rank schemes on penalties, so it stops instead (a failed *case* is a result, not this).
+    return [f.result() for f in futures]
+
+
+def _task(lg: League, scheme: Scheme, road: RoadCase, phase: str, plant: str = NOMINAL, x=None) -> CaseTask:
+    return CaseTask(lg.raw(scheme, road, plant, x), f"{lg.source}: {scheme.name} on {road.name} ({plant})",
+                    lg.base_dir, road.name, phase)
+
+
+def _assess(lg: League, results: list[dict], reference: dict[str, dict]) -> dict:
+    """Objective and constraint violations of one point from its training-road results."""
+    spec = lg.spec
+    failed = [r for r in results if r["status"] != "ok"]
+    if failed:
+        return {"objective": spec.tuning.penalty, "violation": math.inf, "ok": False,
+                "constraints": {k: math.inf for k in spec.limits}, "message": failed[0]["message"],
+                "per_road": [r["metrics"] for r in results]}
+    ms = [r["metrics"] for r in results]
+    obj = float(np.mean([score(m, reference[r.name], spec.tuning.objective) for m, r in zip(ms, spec.train)]))
+    cons = violations(ms, spec.limits)
+    return {"objective": obj, "violation": float(sum(max(0.0, v) for v in cons.values())), "ok": True,
+            "constraints": cons, "message": "", "per_road": ms}
+
+
+def _algorithm(spec, n_var: int):
+    from pymoo.algorithms.soo.nonconvex.de import DE
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.core.problem import Problem
+    t = spec.tuning
+
+    class Unit(Problem):
+        def __init__(self):
+            super().__init__(n_var=n_var, n_obj=1, n_ieq_constr=max(1, len(spec.limits)), xl=0.0, xu=1.0)
+
+    alg = GA(pop_size=t.population, eliminate_duplicates=True) if t.method == "ga" else DE(pop_size=t.population)
+    problem = Unit()
+    alg.setup(problem, termination=("n_gen", t.generations + 1), seed=spec.seed)
+    return alg, problem
+
+
+def _choose(evals: list[dict]) -> int:
+    """The best evaluation: least objective among the feasible, else least violation (then
+    objective); ties to the first evaluated."""
+    feas = [i for i, e in enumerate(evals) if e["ok"] and e["violation"] <= 0.0]
+    if feas:
+        return min(feas, key=lambda i: (evals[i]["objective"], i))
+    return min(range(len(evals)), key=lambda i: (evals[i]["violation"], evals[i]["objective"], i))
+
+
+def _tune(lg: League, ex, reference, log) -> tuple[dict[str, SchemeTuning], list[dict]]:
+    from pymoo.core.evaluator import Evaluator
+    from pymoo.problems.static import StaticProblem
+    spec = lg.spec
+    tunings = {s.name: SchemeTuning(s) for s in spec.schemes}
+    algs = {s.name: _algorithm(spec, len(s.tune)) for s in spec.schemes if s.tune}
+    seen: list[dict] = []
+    gen = 0
+    while any(alg.has_next() for alg, _ in algs.values()):
+        asked, tasks = {}, []
+        for name, (alg, _) in algs.items():
+            if alg.has_next():
+                pop = alg.ask()
+                asked[name] = (pop, len(tasks))
+                s = tunings[name].scheme
+                for x in pop.get("X"):
+                    tasks += [_task(lg, s, r, "tuning", x=[float(u) for u in x]) for r in spec.train]
+        for t in tasks:
+            if t.raw["road"] not in seen:
+                seen.append(t.raw["road"])
+        results = _map(ex, tasks)
+        n = len(spec.train)
+        for name, (pop, start) in asked.items():
+            alg, problem = algs[name]
+            tu = tunings[name]
+            F, G = [], []
+            for j, x in enumerate(pop.get("X")):
+                a = _assess(lg, results[start + j * n:start + (j + 1) * n], reference)
+                xs = [float(u) for u in x]
+                tu.evaluations.append({"id": len(tu.evaluations), "generation": gen, "x": xs,
+                                       "gains": {g.key: g.value(u) for g, u in zip(tu.scheme.tune, xs)}, **a})
+                F.append([a["objective"]])
+                G.append([min(1e6, v) for v in a["constraints"].values()] or [-1.0])
+            Evaluator().eval(StaticProblem(problem, F=np.array(F), G=np.array(G)), pop)
+            alg.tell(infills=pop)
+        log(f"tuning generation {gen}/{spec.tuning.generations}: {len(tasks)} simulations "
+            f"({sum(r['status'] != 'ok' for r in results)} failed)")
+        gen += 1
+    for name in algs:
+        tunings[name].best = _choose(tunings[name].evaluations)
+    return tunings, seen
+
+
+def run_league(lg: League, executor: cf.Executor | str | None = "serial",
+               log: Callable[[str], None] = lambda s: None) -> LeagueResult:
+    """Tune every scheme on the training roads, then run the tuned schemes on every test road
+    under every plant.  Raises ScenarioError when the passive reference itself fails."""
+    own = not isinstance(executor, cf.Executor)
+    ex = make_executor(executor) if own else executor
+    spec = lg.spec
+    t0 = time.perf_counter()
+    times = {}
+    try:
+        ref_results = _map(ex, [_task(lg, lg.passive, r, "reference") for r in spec.train])
+        bad = [(r.name, x["message"]) for r, x in zip(spec.train, ref_results) if x["status"] != "ok"]
+        if bad:
+            raise ScenarioError([f"{lg.source}: train: the passive run on {n!r} failed: {m}" for n, m in bad])
+        reference = {r.name: x["metrics"] for r, x in zip(spec.train, ref_results)}
+        zero = [f"{r}: {k}" for r, m in reference.items() for k in spec.tuning.objective if not m[k] > 0]
+        if zero:
+            raise ScenarioError([f"{lg.source}: tuning.objective: passive is zero on {', '.join(zero)}: "
+                                 "no ratio to passive"])
+        log(f"passive reference on {len(spec.train)} training roads")
+        tunings, seen = _tune(lg, ex, reference, log)
+        times["tuning_s"] = time.perf_counter() - t0
+        plants = list(lg.plant_overrides)
+        cases = [(s, r, p) for s in spec.schemes for p in plants for r in spec.test]
+        tasks = [_task(lg, s, r, "test", p, tunings[s.name].x) for s, r, p in cases]
+        # Every scheme on the training roads with its chosen gains: the limits verdict (feasible
+        # or not) of tuned and untuned schemes alike, and a check that the choice reproduces.
+        checks = list(spec.schemes)
+        tasks += [_task(lg, s, r, "check", x=tunings[s.name].x) for s in checks for r in spec.train]
+        log(f"test: {len(cases)} simulations ({len(spec.schemes)} schemes x {len(spec.test)} roads x "
+            f"{len(plants)} plants)")
+        results = _map(ex, tasks)
+        times["test_s"] = time.perf_counter() - t0 - times["tuning_s"]
+    finally:
+        if own:
+            ex.shutdown(wait=True)
+    test = {(s.name, r.name, p): res for (s, r, p), res in zip(cases, results)}
+    n = len(spec.train)
+    check_res = results[len(cases):]
+    train_check = {s.name: _assess(lg, check_res[i * n:(i + 1) * n], reference) for i, s in enumerate(checks)}
+    return LeagueResult(lg, reference, tunings, test, train_check, seen,
+                        getattr(ex, "describe", type(ex).__name__), time.perf_counter() - t0, times)

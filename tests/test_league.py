@@ -1,0 +1,170 @@
+"""The league: every scheme tuned under one budget on training roads, evaluated on test roads
+and plant changes.  Runs on the shipped CI suite (ideal strut, 1.5 s roads, 8 evaluations)."""
+
+import tomllib
+
+import pytest
+
+from afc_mujoco import assets
+from afc_mujoco.cli import main
+from afc_mujoco.scenario import load_scenario
+from afc_mujoco.studies.league import load_league, run_league, standings, league_rows, write_league_outputs
+from afc_mujoco.studies.league import run as league_run
+
+CI = assets.scenarios_dir() / "league" / "ci.toml"
+DEFAULT = assets.scenarios_dir() / "league" / "default.toml"
+
+CRIPPLED = """
+[[schemes]]
+name = "pid_crippled"
+controller = { kind = "pid" }
+tune = [{ key = "kp", low = 1.0e-6, high = 2.0e-6 }, { key = "kd", low = 1.0e-6, high = 2.0e-6 }]
+"""
+
+
+def _suite(tmp_path, extra: str = "", name: str = "suite.toml"):
+    path = tmp_path / name
+    path.write_text(CI.read_text() + extra)
+    return path
+
+
+def _files(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def ci_run(tmp_path_factory):
+    """The CI suite plus a crippled scheme, serial, every task it submitted recorded."""
+    tmp = tmp_path_factory.mktemp("league")
+    tasks = []
+    real = league_run.evaluate_case
+
+    def recording(task):
+        tasks.append(task)
+        return real(task)
+
+    lg = load_league(_suite(tmp, CRIPPLED))
+    league_run.evaluate_case = recording
+    try:
+        res = run_league(lg, "serial")
+    finally:
+        league_run.evaluate_case = real
+    return lg, res, tasks
+
+
+def test_the_optimiser_sees_only_training_roads(ci_run):
+    lg, res, tasks = ci_run
+    train = {r.name: r.road for r in lg.spec.train}
+    test = {r.name: r.road for r in lg.spec.test}
+    tuning = [t for t in tasks if t.phase in ("reference", "tuning")]
+    assert len([t for t in tuning if t.phase == "tuning"]) == (len(lg.spec.schemes) - 1) * lg.spec.tuning.budget
+    for t in tuning:
+        assert t.road in train and t.raw["road"] == train[t.road]
+        assert t.raw["road"] not in test.values()
+    assert res.tuning_roads == list(train.values())
+    assert {t.road for t in tasks if t.phase == "test"} == set(test)
+
+
+def test_every_tuned_scheme_gets_the_same_budget(ci_run):
+    lg, res, _ = ci_run
+    for s in lg.spec.schemes:
+        assert len(res.tuning[s.name].evaluations) == (lg.spec.tuning.budget if s.tune else 0)
+
+
+def test_a_crippled_scheme_ranks_last(ci_run):
+    lg, res, _ = ci_run
+    table = {st["scheme"]: st for st in standings(res, league_rows(res))}
+    ranked = [n for n, st in table.items() if "rank" in st]
+    assert "passive" not in ranked
+    worst = max(ranked, key=lambda n: table[n]["rank"])
+    assert worst == "pid_crippled" or not table["pid_crippled"]["feasible"]
+    assert table["pid_crippled"]["score_mean"] > 0.99        # no better than passive
+
+
+def test_the_chosen_gains_reproduce_and_the_tuned_files_run(ci_run, tmp_path):
+    lg, res, _ = ci_run
+    for name, tu in res.tuning.items():
+        if tu.best is not None:
+            assert res.train_check[name]["objective"] == tu.evaluations[tu.best]["objective"]
+    write_league_outputs(res, tmp_path)
+    doc = (tmp_path / "report.md").read_text()
+    assert "## League" in doc and "The claim beside the measurement" in doc
+    sc = load_scenario(tmp_path / "tuned" / "pid.toml")
+    assert sc.controllers[1].kp == res.tuning["pid"].gains["kp"]
+
+
+def test_the_ci_suite_runs_end_to_end_from_the_command_line(tmp_path, capsys):
+    assert main(["league", str(CI), "--executor", "serial", "--out", str(tmp_path), "--quiet"]) == 0
+    files = _files(tmp_path)
+    assert {"league.csv", "league.png", "report.md", "manifest.json", "tuned/pid.toml"} <= set(files)
+    lg = load_league(CI)
+    rows = files["league.csv"].decode().splitlines()
+    assert len(rows) == 1 + len(lg.spec.schemes) * len(lg.spec.test) * (1 + len(lg.spec.plants))
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+@pytest.mark.slow
+def test_same_suite_same_bytes_serial_and_two_processes(tmp_path):
+    lg = load_league(CI)
+    out = {}
+    for spec in ("serial", "process:2"):
+        write_league_outputs(run_league(lg, spec), tmp_path / spec.replace(":", "_"))
+        out[spec] = _files(tmp_path / spec.replace(":", "_"))
+    assert out["serial"].keys() == out["process:2"].keys()
+    for name in out["serial"]:
+        if name != "manifest.json":
+            assert out["serial"][name] == out["process:2"][name], name
+
+
+def test_the_default_suite_validates():
+    lg = load_league(DEFAULT)
+    kinds = {s.kind for s in lg.spec.schemes}
+    assert {"passive", "skyhook", "pid", "lqr", "hinf", "pid_afc", "skyhook_afc", "fl", "sanafc"} <= kinds
+    assert set(lg.plant_overrides) == {"nominal", "payload_plus_50kg", "k_s_plus_30pct", "k_s_minus_30pct",
+                                       "supply_minus_20pct"}
+    with DEFAULT.open("rb") as f:
+        assert tomllib.load(f)["tuning"]["population"] * 5 == lg.spec.tuning.budget
+
+
+# ---- bad input: one line naming the key, exit 2, nothing written ---------------------------
+
+BAD = [
+    (["--set", "schemes.1.controller.kind=no_such_scheme"], "schemes.1"),
+    (["--set", "schemes.2.tune.0.key=no_such_gain"], "no_such_gain"),
+    (["--set", "tuning.population=0"], "tuning.population"),
+    (["--set", "tuning.generations=-1"], "tuning.generations"),
+    (["--set", "test.0.road={kind = \"iso8608\", road_class = \"C\", speed = 15.0}", "--set", "test.0.seed=101"],
+     "must not overlap"),
+    (["--set", "limits.no_such_metric=1"], "no_such_metric"),
+    (["--executor", "threads:2"], "--executor"),
+]
+
+
+@pytest.mark.parametrize("args, key", BAD, ids=[b[1] for b in BAD])
+def test_bad_input_is_refused_naming_the_key(tmp_path, capsys, args, key):
+    out = tmp_path / "out"
+    assert main(["league", str(CI), "--out", str(out), "--quiet", "--executor", "serial"] + args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and all(line.startswith("error: ") for line in err)
+    assert any(key in line for line in err), err
+    assert not out.exists()
+
+
+def test_limits_no_scheme_can_meet_are_reported_not_crashed(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["league", str(CI), "--out", str(out), "--quiet", "--executor", "serial",
+                 "--set", "limits.susp_defl_peak=1e-5", "--set", "tuning.generations=0"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "limits: no scheme meets them" in err[0] and "susp_defl_peak" in err[0]
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_dask_address_that_does_not_answer_is_refused(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    out = tmp_path / "out"
+    assert main(["league", str(CI), "--out", str(out), "--quiet", "--executor", "dask://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
+    assert not out.exists()
