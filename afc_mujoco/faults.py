@@ -22,7 +22,7 @@ from pydantic import Field, model_validator
 from .sensors import CHANNELS
 from .strict import Strict
 
-__all__ = ["FaultConfig", "FaultSchedule"]
+__all__ = ["FaultConfig", "FaultSchedule", "payload_errors"]
 
 
 class FaultConfig(Strict):
@@ -45,6 +45,21 @@ class FaultConfig(Strict):
         if self.end is not None and self.end <= self.start:
             raise ValueError(f"end ({self.end}) must be after start ({self.start})")
         return self
+
+
+def payload_errors(faults: list[FaultConfig], sprung_mass: float) -> list[str]:
+    """Messages (``faults.<i>.mass: ...``) for payload faults that would leave the body with
+    no mass: at every payload's start, the sprung mass [kg] plus the payloads then on must be > 0."""
+    pay = [(i, f) for i, f in enumerate(faults) if f.kind == "payload"]
+    out = []
+    for i, f in pay:
+        on = [g for _, g in pay if g.start <= f.start and (g.end is None or g.end > f.start)]
+        total = sprung_mass + sum(g.mass for g in on)
+        if not total > 0:
+            out.append(f"faults.{i}.mass: the body would weigh {total:g} kg from t = {f.start:g} s "
+                       f"(sprung mass {sprung_mass:g} kg + payloads {sum(g.mass for g in on):g} kg); "
+                       f"a payload must keep it above 0 (mass > {-sprung_mass:g} kg)")
+    return out
 
 
 class FaultSchedule:

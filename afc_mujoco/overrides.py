@@ -12,6 +12,7 @@ import json
 import tomllib
 
 from .errors import ScenarioError
+from .tomlio import MAX_DEPTH, nesting_depth
 
 __all__ = ["apply_overrides"]
 
@@ -23,12 +24,15 @@ def _parse_value(text: str):
         return text
 
 
-def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
+def apply_overrides(raw: dict, overrides: list[str], source: str = "--set",
+                    resolved: dict[str, str] | None = None) -> dict:
     """Apply ``key=value`` strings to a raw scenario dict (returns a new dict).
 
     Keys are dotted paths; ``controllers.<i|name>.key`` addresses one entry.
     Values are TOML values (``0.002``, ``true``, ``"text"``, ``[1, 2]``); a bare
-    word is a string.
+    word is a string.  ``resolved``, when given, receives each key as a path of
+    indexes (``controllers.1.pid.kp``) -> the override that set it, so that
+    validation can blame ``--set`` rather than the file.
     """
     out = json.loads(json.dumps(raw))
     errors = []
@@ -42,8 +46,17 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
         if not key or any(not p for p in parts):
             errors.append(f"{source}: {key!r}: empty key")
             continue
+        try:
+            value = _parse_value(text)
+        except RecursionError:
+            value = None
+        if value is None or len(parts) + nesting_depth(value) > MAX_DEPTH:
+            errors.append(f"{source}: {key[:60]}: nested too deep (at most {MAX_DEPTH} levels of keys, tables "
+                          "and arrays)")
+            continue
         node = out
         ok = True
+        path = []
         for i, part in enumerate(parts[:-1]):
             if isinstance(node, list):
                 idx = _list_index(node, part)
@@ -52,7 +65,10 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
                     ok = False
                     break
                 node = node[idx]
-            elif isinstance(node, dict):
+                path.append(str(idx))
+                continue
+            path.append(part)
+            if isinstance(node, dict):
                 node = node.setdefault(part, {})
                 if not isinstance(node, (dict, list)):
                     errors.append(f"{source}: {key}: {'.'.join(parts[:i + 1])} is not a table")
@@ -66,9 +82,12 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
             if idx is None:
                 errors.append(f"{source}: {key}: no entry {last!r}")
                 continue
-            node[idx] = _parse_value(text)
+            node[idx] = value
+            last = str(idx)
         else:
-            node[last] = _parse_value(text)
+            node[last] = value
+        if resolved is not None:
+            resolved[".".join(path + [last])] = item
     if errors:
         raise ScenarioError(errors)
     return out

@@ -25,12 +25,13 @@ import actuators
 
 from . import assets, roads
 from .errors import ScenarioError
+from .messages import blame_overrides, did_you_mean, known_names, literals, model_keys, short_repr
 from .overrides import apply_overrides
 from .rig.contract import PARAM_NAMES
-from .strict import Strict
+from .strict import Strict, WrongKind
 from .controllers import CONTROLLERS
 from .controllers.force_loop import ForceLoopParams, flow_refusal
-from .faults import FaultConfig
+from .faults import FaultConfig, payload_errors
 from .sensors import DAQConfig, SensorsConfig
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "apply_overrides",
@@ -40,6 +41,11 @@ __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "appl
 #: Longest run [control steps]: the trace of one run is held in memory
 #: (~80 bytes a step plus the controller's signals).
 MAX_CONTROL_STEPS = 20_000_000
+
+#: Scenario and run names: file, CSV-cell and recording-entity safe (letters,
+#: digits, ``_ . -``, not starting with ``.`` or ``-``, so never ``.`` or ``..``).
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
+MAX_NAME = 100
 
 #: Largest road displacement [m] a scenario may ask of the rig's piston.
 MAX_ROAD_DISPLACEMENT = 0.5
@@ -168,7 +174,8 @@ RoadConfig = Annotated[Union[tuple(_ROAD_MODELS.values())], Field(discriminator=
 def _controller_model(kind: str, cls) -> type[BaseModel]:
     return create_model(f"Controller_{kind}", __base__=cls.Params, __doc__=(cls.__doc__ or "").strip(),
                         kind=(Literal[kind], ...),
-                        name=(Optional[str], Field(None, description="run name (default: the kind)")))
+                        name=(Optional[str], Field(None, pattern=NAME_PATTERN, max_length=MAX_NAME,
+                                                   description="run name (default: the kind)")))
 
 
 _CONTROLLER_MODELS = {k: _controller_model(k, c) for k, c in CONTROLLERS.items()}
@@ -180,7 +187,7 @@ ControllerConfig = Annotated[Union[tuple(_CONTROLLER_MODELS.values())], Field(di
 class Scenario(_Strict):
     """A complete, validated scenario."""
 
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="also the default output folder runs/<name>/")
+    name: str = Field(..., pattern=NAME_PATTERN, max_length=MAX_NAME, description="also the default output folder runs/<name>/")
     description: str = ""
     seed: int = Field(0, ge=0, description="root seed of every random generator of the run")
     duration: PositiveFloat = Field(..., description="simulated time [s]")
@@ -235,6 +242,9 @@ class Scenario(_Strict):
         if n > MAX_CONTROL_STEPS:
             raise ValueError(f"duration / sim.control_timestep = {n:.3g} control steps; at most "
                              f"{MAX_CONTROL_STEPS:.0e} per run (the timeseries are kept in memory)")
+        if self.n_control_steps < 2:
+            raise ValueError(f"duration ({self.duration:g} s) must be at least two control steps "
+                             f"(2 x sim.control_timestep = {2 * self.sim.control_timestep:g} s)")
         return self
 
     @field_validator("controllers")
@@ -296,11 +306,16 @@ def _format_errors(exc: ValidationError, source: str) -> list[str]:
             cleaned.append(str(part))
         key = ".".join(cleaned) or "(top level)"
         msg = err["msg"]
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key"
+        if isinstance(err.get("input"), WrongKind):
+            msg = err["input"].message
+        elif err["type"] == "extra_forbidden":
+            msg = "unknown key" + did_you_mean(cleaned[-1] if cleaned else "",
+                                                  model_keys(Scenario, loc, {**_ROAD_MODELS, **_CONTROLLER_MODELS}))
         elif err["type"] == "union_tag_invalid":
             known = roads.ROAD_KINDS if cleaned and cleaned[0] == "road" else CONTROLLERS
-            msg = f"unknown kind {err['input']!r}; known: {', '.join(known)}"
+            msg = f"unknown kind {short_repr(err['ctx'].get('tag', err['input']))}; {known_names(err['ctx'].get('tag'), known)}"
+        elif err["type"] == "literal_error" and isinstance(err.get("input"), str):
+            msg = f"{err['msg']}, got {short_repr(err['input'])}{did_you_mean(err['input'], literals(err))}"
         elif err["type"] == "union_tag_not_found":
             msg = "missing `kind`"
         lines.append(f"{source}: {key}: {msg}")
@@ -351,6 +366,7 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     elif mjcf.is_file():
         try:  # the passive run reuses this compiled model
             build.validate_rig(sc)
+            errors += [f"{source}: {e}" for e in payload_errors(sc.faults, build.nominal_rig(sc).sprung_mass)]
         except _rig.RigError as exc:
             errors.append(f"{source}: rig.mjcf: {exc}")
     try:
@@ -414,6 +430,10 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     from .tomlio import read_toml
     path = Path(path)
     raw = read_toml(path)
+    resolved: dict[str, str] = {}
     if overrides:
-        raw = apply_overrides(raw, overrides, source=f"{path} (--set)")
-    return parse_scenario(raw, source=str(path), base_dir=path.parent.resolve())
+        raw = apply_overrides(raw, overrides, source=f"--set (over {path})", resolved=resolved)
+    try:
+        return parse_scenario(raw, source=str(path), base_dir=path.parent.resolve())
+    except ScenarioError as exc:   # a key set by --set is the override's problem, not the file's
+        raise ScenarioError(blame_overrides(exc.messages, str(path), resolved)) from None

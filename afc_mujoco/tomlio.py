@@ -11,27 +11,74 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import stat
 import tomllib
 from pathlib import Path
 
 from .errors import ScenarioError
 
-__all__ = ["read_toml", "toml_value", "toml_key", "toml_document"]
+__all__ = ["read_toml", "read_regular", "nesting_depth", "toml_value", "toml_key", "toml_document",
+           "MAX_TOML_BYTES", "MAX_DEPTH"]
+
+
+#: Largest scenario or study file [bytes] (the shipped ones are a few kB).
+MAX_TOML_BYTES = 1 << 20
+#: Deepest nesting of tables and arrays in a scenario or study file.
+MAX_DEPTH = 32
+
+
+def read_regular(path: Path, limit: int, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; ``OSError`` or ``ValueError``
+    (one line) otherwise.  Opened without blocking, so a FIFO or a device is refused, not waited on."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    with open(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ValueError(f"not a regular file (a {what} must be one)")
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"larger than {limit} bytes, the limit of a {what}")
+    return data
+
+
+def nesting_depth(value, limit: int = MAX_DEPTH) -> int:
+    """Depth of nested tables and arrays (a scalar is 0), counted without recursion and
+    up to ``limit + 1`` (deeper is not explored)."""
+    depth, level = 0, [value]
+    while level and depth <= limit:
+        nxt = []
+        for v in level:
+            if isinstance(v, dict):
+                nxt.extend(v.values())
+            elif isinstance(v, list):
+                nxt.extend(v)
+        if not nxt:
+            break
+        depth += 1
+        level = nxt
+    return depth
 
 
 def read_toml(path: Path) -> dict:
     """Parse a TOML file; raises ScenarioError naming the file."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError([f"{path}: file not found"])
     try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
+        data = read_regular(path, MAX_TOML_BYTES, "scenario or study file")
+        doc = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"{path}: not valid TOML: {exc}"]) from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except RecursionError:
+        raise ScenarioError([f"{path}: nested too deep (at most {MAX_DEPTH} levels of tables and arrays)"]) from None
+    except ValueError as exc:       # not a regular file, too large, not UTF-8
         raise ScenarioError([f"{path}: cannot read: {exc}"]) from None
+    except OSError as exc:
+        raise ScenarioError([f"{path}: cannot read: {exc.strerror or exc}"]) from None
+    if nesting_depth(doc) > MAX_DEPTH:
+        raise ScenarioError([f"{path}: nested too deep (at most {MAX_DEPTH} levels of tables and arrays)"])
+    return doc
 
 
 def toml_key(k: str) -> str:
