@@ -13,7 +13,7 @@ these two functions.
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "load_scenario", "simulate", "ScenarioError", "SimulationError"]
+__all__ = ["__version__", "load_scenario", "simulate", "ScenarioError", "SimulationError", "make_env", "load_run"]
 
 
 def __getattr__(name):
@@ -25,4 +25,10 @@ def __getattr__(name):
     if name in ("simulate", "SimulationError"):
         from . import simulation as _sim
         return getattr(_sim, name)
+    if name == "make_env":
+        from .env import make_env
+        return make_env
+    if name == "load_run":
+        from .results import load_run
+        return load_run
     raise AttributeError(name)
