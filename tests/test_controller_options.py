@@ -57,6 +57,7 @@ CONTEXT = {
     "afc.monitor": _TRIPPED, "afc.fade_tau": _TRIPPED,
     "afc.stuck_samples": {"afc.q_limit_g": 1e3, "afc.error_limit": 10.0, **_FROZEN},
     "frequency_end": {"shape": "chirp"}, "duration": {"shape": "chirp"},
+    "afc.position_tau": {"afc.position_gain": 1000.0},
 }
 
 #: key -> horizon [s] where the default one is too short.

@@ -94,6 +94,10 @@ class AFCMonitoredParams(ParamsBase):
     stuck_samples: int = Field(20, ge=2, description="monitor: samples of a frozen accelerometer while the load cell moves")
     fade_tau: float = Field(0.05, gt=0, description="monitor: time constant of the fade-out after a trip [s]")
     force_limit: Optional[float] = Field(None, gt=0, description="saturation of the total command [N]")
+    q_washout_tau: float = Field(0.0, ge=0, description="wash-out (first-order high-pass) on Q': time constant [s] (0 = none)")
+    position_gain: float = Field(0.0, ge=0, description="slow outer loop: stiffness on the low-passed body position error [N/m]")
+    position_tau: float = Field(0.02, gt=0, description="slow outer loop: low-pass (noise filter) of the position error [s]")
+    bias_tau: float = Field(0.0, ge=0, description="on-line bias estimate of Q' while the body is still: time constant [s] (0 = none)")
 
 
 class AFCLoopParams(AFCMonitoredParams):
@@ -174,6 +178,14 @@ class AFCElement:
         self.moved_acc = 0.01 * rig.gravity
         self.stuck_n = p.stuck_samples
         self.fade = math.exp(-dt / p.fade_tau)
+        # the survival kit (see the module doc); each is off at its default
+        self.wash = 1.0 - math.exp(-dt / p.q_washout_tau) if p.q_washout_tau > 0 else 0.0
+        self.k_pos = p.position_gain
+        self.pos_lp = 1.0 - math.exp(-dt / p.position_tau)
+        self.bias_a = 1.0 - math.exp(-dt / p.bias_tau) if p.bias_tau > 0 else 0.0
+        # "still": |a'| under 2 % g, where Q' should be the static balance (zero)
+        self.still_acc = 0.02 * rig.gravity
+        self.survival = bool(self.wash or self.k_pos or self.bias_a)
         self._health_reset()
         if isinstance(p, AFCParams):
             self.estimator = make_mass_estimator(p.estimator, nominal_mass, dt)
@@ -196,6 +208,25 @@ class AFCElement:
         self.mass = getattr(self.estimator, "mass", self.mass)
         self.q = 0.0
         self._health_reset()
+        self.q_raw = 0.0      # Q' through the low-pass, before the survival kit
+        self.q_low = 0.0      # wash-out state: the low-frequency part of Q'
+        self.bias = 0.0       # on-line bias estimate of Q' [N]
+        self.e_low = 0.0      # low-passed position error [m]
+
+    def _survive(self, q: float, error: float, body_acc: float) -> float:
+        """Q' after the bias estimate and the wash-out, plus the slow position loop [N]."""
+        if self.bias_a and abs(body_acc) < self.still_acc:
+            self.bias += self.bias_a * (q - self.bias)
+            q = q - self.bias
+        elif self.bias_a:
+            q = q - self.bias
+        if self.wash:
+            self.q_low += self.wash * (q - self.q_low)
+            q = q - self.q_low
+        if self.k_pos:
+            self.e_low += self.pos_lp * (error - self.e_low)
+            q = q + self.k_pos * self.e_low
+        return q
 
     def _check(self, f_act: float, body_acc: float):
         # A frozen accelerometer: bit-identical readings for stuck_samples
@@ -226,11 +257,14 @@ class AFCElement:
         if mass is not None:
             self.mass = mass
             q = f_act - mass * body_acc
-            self.q = self.lp * self.q + (1.0 - self.lp) * q
         else:
             q = f_act - self.mass * body_acc             # Q' with the mass used so far
-            self.q = self.lp * self.q + (1.0 - self.lp) * q
             self.mass = self.estimator.update(t, error)  # then learn for the next sample
+        if self.survival:
+            self.q_raw = self.lp * self.q_raw + (1.0 - self.lp) * q
+            self.q = self._survive(self.q_raw, error, body_acc)
+        else:
+            self.q = self.lp * self.q + (1.0 - self.lp) * q
         if self.monitor:
             if not self.tripped:
                 self._check(f_act, body_acc)
