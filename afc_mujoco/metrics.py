@@ -31,6 +31,8 @@ from scipy import signal
 
 __all__ = [
     "METRIC_KEYS",
+    "METRIC_UNITS",
+    "metric_unit",
     "TABLE_METRICS",
     "WkBandLimitWarning",
     "wk_analog",
@@ -50,6 +52,23 @@ METRIC_KEYS = (
     "susp_defl_rms", "susp_defl_peak", "tyre_defl_rms", "tyre_defl_peak",
     "dynamic_tyre_load_ratio", "f_act_rms", "f_act_peak", "lift_off_time", "body_acc_wk_rms",
 )
+
+#: Unit of every metric of :func:`compute_metrics` and :func:`force_tracking_metrics`
+#: ("-" = dimensionless); :func:`metric_unit` also names the per-frequency phase lags.
+METRIC_UNITS = {
+    "body_disp_rms": "m", "body_disp_peak": "m", "body_acc_rms": "m/s^2", "body_acc_peak": "m/s^2",
+    "susp_defl_rms": "m", "susp_defl_peak": "m", "tyre_defl_rms": "m", "tyre_defl_peak": "m",
+    "dynamic_tyre_load_ratio": "-", "f_act_rms": "N", "f_act_peak": "N", "lift_off_time": "s",
+    "body_acc_wk_rms": "m/s^2", "force_track_rms_rel": "-",
+}
+
+
+def metric_unit(key: str) -> str | None:
+    """Unit of a metric key (``force_phase_lag_<f>hz``: deg); None if unknown."""
+    if key.startswith("force_phase_lag_") and key.endswith("hz"):
+        return "deg"
+    return METRIC_UNITS.get(key)
+
 
 # Metrics of the comparison table, with units.
 TABLE_METRICS = {

@@ -55,6 +55,11 @@ class RunResult:
     wall_time: float = 0.0
     model: object = field(default=None, repr=False)  # compiled mujoco.MjModel (geometry)
 
+    def to_dataframe(self, what: str = "timeseries"):
+        """pandas DataFrame of the ``"timeseries"`` or ``"metrics"`` (:func:`afc_mujoco.results.run_dataframe`)."""
+        from .results import run_dataframe
+        return run_dataframe(self, what)
+
 
 @dataclass
 class Result:
@@ -65,6 +70,12 @@ class Result:
     reductions: dict = field(default_factory=dict)
     #: Runs that diverged (``simulate(..., keep_going=True)``): name -> {"controller", "error"}.
     failed: dict[str, dict] = field(default_factory=dict)
+
+    def to_dataframe(self, what: str = "metrics"):
+        """pandas DataFrame of the ``"metrics"`` (a row per run) or the long-format
+        ``"timeseries"`` (:func:`afc_mujoco.results.result_dataframe`)."""
+        from .results import result_dataframe
+        return result_dataframe(self, what)
 
 
 def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
