@@ -12,7 +12,7 @@ from ..common import add_study_arguments, progress_log
 from ..executors import EXECUTOR_HELP, ExecutorError, make_executor
 from .config import load_league
 from .report import write_league_outputs
-from .run import LeagueResult, run_league
+from .run import LeagueResult, run_league, single_thread_blas
 
 __all__ = ["add_cli", "cli_main", "unmeetable"]
 
@@ -50,6 +50,7 @@ def unmeetable(res: LeagueResult) -> str | None:
 def cli_main(args) -> int:
     """Run ``afc-mujoco league``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     lg = load_league(assets.resolve_named(args.study, "league"), args.overrides)
+    single_thread_blas()
     try:
         ex = make_executor(args.executor)
     except ExecutorError as exc:

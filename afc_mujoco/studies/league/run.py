@@ -20,7 +20,7 @@ from ..common import one_line
 from ..executors import make_executor
 from .config import NOMINAL, League, RoadCase, Scheme
 
-__all__ = ["CaseTask", "evaluate_case", "score", "violations", "SchemeTuning", "LeagueResult", "run_league"]
+__all__ = ["single_thread_blas", "CaseTask", "evaluate_case", "score", "violations", "SchemeTuning", "LeagueResult", "run_league"]
 
 # MuJoCo callbacks are process-global: one simulation per process, even on a threaded Dask worker.
 _SIM_LOCK = threading.Lock()
@@ -57,6 +57,18 @@ def evaluate_case(task: CaseTask) -> dict:
         bad = sorted(k for k, v in m.items() if not math.isfinite(v) and k != "lift_off_time")
         status, msg = ("failed", f"non-finite metric(s) {bad}") if bad else ("ok", "")
         return {"status": status, "metrics": m, "message": msg, "wall_time": time.perf_counter() - t0}
+
+
+#: Thread counts of the BLAS/OpenMP libraries: one per worker process.  The H-infinity and LQR
+#: designs call LAPACK; with a thread pool per worker on shared cores, the threads fight
+#: (measured on 2 busy cores: a 0.45 s design took up to 9 s).
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def single_thread_blas() -> None:
+    """One BLAS thread in the worker processes started after this (unless already set)."""
+    for k in BLAS_THREADS:
+        os.environ.setdefault(k, "1")
 
 
 def score(metrics: dict, passive: dict, weights: dict[str, float]) -> float:
@@ -197,8 +209,9 @@ def _tune(lg: League, ex, reference, log) -> tuple[dict[str, SchemeTuning], list
                 G.append([min(1e6, v) for v in a["constraints"].values()] or [-1.0])
             Evaluator().eval(StaticProblem(problem, F=np.array(F), G=np.array(G)), pop)
             alg.tell(infills=pop)
-        log(f"tuning generation {gen}/{spec.tuning.generations}: {len(tasks)} simulations "
-            f"({sum(r['status'] != 'ok' for r in results)} failed)")
+        fails = [r["message"] for r in results if r["status"] != "ok"]
+        log(f"tuning generation {gen}/{spec.tuning.generations}: {len(tasks)} simulations ({len(fails)} failed"
+            + (f"; first: {fails[0][:160]}" if fails else "") + ")")
         gen += 1
     for name in algs:
         tunings[name].best = _choose(tunings[name].evaluations)
@@ -210,6 +223,8 @@ def run_league(lg: League, executor: cf.Executor | str | None = "serial",
     """Tune every scheme on the training roads, then run the tuned schemes on every test road
     under every plant.  Raises ScenarioError when the passive reference itself fails."""
     own = not isinstance(executor, cf.Executor)
+    if own:
+        single_thread_blas()
     ex = make_executor(executor) if own else executor
     spec = lg.spec
     t0 = time.perf_counter()
