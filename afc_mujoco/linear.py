@@ -41,6 +41,9 @@ __all__ = [
     "relative_state_space",
     "as_statespace",
     "road_velocity_psd",
+    "road_statespace",
+    "LOOP_CHANNELS",
+    "sampled_loop_response",
 ]
 
 G = 9.81  # gravitational acceleration [m/s²] used for the static tyre load
@@ -255,3 +258,74 @@ def road_velocity_psd(gd_n0: float, speed: float, n0: float = 0.1) -> float:
     if not (gd_n0 > 0 and speed > 0 and n0 > 0):
         raise ValueError(f"road_velocity_psd: need Gd(n0) > 0, speed > 0, n0 > 0; got {gd_n0}, {speed}, {n0}")
     return (2.0 * math.pi * n0) ** 2 * gd_n0 * speed
+
+
+def road_statespace(params: QuarterCar | Mapping[str, float]):
+    """:func:`state_space` (road displacement and strut force in) as a
+    python-control ``StateSpace`` with named states, inputs and outputs
+    (continuous time, SI)."""
+    import control
+
+    return control.ss(*state_space(params), states=list(STATES), inputs=list(INPUTS), outputs=list(OUTPUTS),
+                      name="quarter_car_road")
+
+
+#: Sensor channels of :func:`sampled_loop_response`'s controller, as the rig reads them.
+LOOP_CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_act")
+
+
+def _channel_rows(q: QuarterCar) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C, d_r, d_f): each LOOP_CHANNELS reading = C x + d_r z_r + d_f f_held (x = STATES)."""
+    A, B, _, _ = state_space(q)
+    C = np.array([A[2], A[3], [1.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], np.zeros(4), np.zeros(4)])
+    d_r = np.array([0.0, B[3, 0], 0.0, 0.0, 1.0, 0.0])
+    d_f = np.array([B[2, 1], B[3, 1], 0.0, 0.0, 0.0, 1.0])
+    return C, d_r, d_f
+
+
+def sampled_loop_response(params: QuarterCar | Mapping[str, float], dt: float, f: np.ndarray,
+                          gain=None) -> dict[str, np.ndarray]:
+    """Steady-state response, at the sampling instants, of the quarter car
+    under a sampled linear controller with an ideal strut, to a road
+    z_r = e^{2πi f t} (complex, per unit road displacement).
+
+    The rig's timing: at t_k the controller reads :data:`LOOP_CHANNELS` with
+    the previous command f_{k−1} still acting and its command f_k acts from
+    t_k to t_{k+1} (zero-order hold); the road acts continuously.  The
+    period map of a sinusoidal road is exact:
+    x_{k+1} = Φ x_k + Γ_f f_k + (iωI − A)⁻¹(e^{iωT} I − Φ) B_r e^{iω t_k}.
+
+    params: the plant; dt: control period T [s]; f: frequencies [Hz];
+    gain: None (passive) or the controller's transfer from the channels to
+    f_k, ``gain(z) -> array (len(f), 6)`` at z = e^{iωT} [N per channel unit].
+    Returns ``body_acc`` [(m/s²)/m] and ``susp_defl``, ``tyre_defl`` [m/m]
+    (row k of the trace: the acceleration with f_{k−1} acting) and the command
+    ``f_cmd`` [N/m].
+    """
+    from scipy.linalg import expm
+
+    q = _qc(params)
+    A, B, _, _ = state_space(q)
+    Br, Bf = B[:, 0], B[:, 1]
+    M = np.zeros((5, 5))
+    M[:4, :4], M[:4, 4] = A, Bf
+    E = expm(M * dt)
+    Phi, Gf = E[:4, :4], E[:4, 4]
+    C, d_r, d_f = _channel_rows(q)
+    w = 2.0 * math.pi * np.asarray(f, dtype=float)
+    z = np.exp(1j * w * dt)
+    K = np.zeros((len(w), len(LOOP_CHANNELS)), dtype=complex) if gain is None else np.asarray(gain(z), complex)
+    eye = np.eye(4)
+    out = {k: np.zeros(len(w), dtype=complex) for k in ("body_acc", "susp_defl", "tyre_defl", "f_cmd")}
+    for i, (wi, zi, Ki) in enumerate(zip(w, z, K)):
+        Gr = np.linalg.solve(1j * wi * eye - A, (zi * eye - Phi) @ Br)
+        alpha = 1.0 - (Ki @ d_f) / zi
+        row = (Ki @ C) / alpha                   # F = row x + f0
+        f0 = (Ki @ d_r) / alpha
+        X = np.linalg.solve(zi * eye - Phi - np.outer(Gf, row), Gr + Gf * f0)
+        F = row @ X + f0
+        out["body_acc"][i] = A[2] @ X + Bf[2] * F / zi
+        out["susp_defl"][i] = X[0] - X[1]
+        out["tyre_defl"][i] = X[1] - 1.0
+        out["f_cmd"][i] = F
+    return out
