@@ -50,7 +50,8 @@ def _parser() -> argparse.ArgumentParser:
     # Studies built on simulate(): each adds its own subcommand.
     from . import train_fnafc
     from .studies import identify, league, optimise, sweep
-    for mod in (sweep, identify, optimise, league, train_fnafc):
+    from . import response
+    for mod in (sweep, identify, optimise, league, train_fnafc, response):
         mod.add_cli(sub)
 
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
