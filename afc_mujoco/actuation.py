@@ -39,7 +39,12 @@ The adapter protocol (used by :class:`afc_mujoco.task.RigTask`):
 ``install_callbacks(physics)`` install further MuJoCo callbacks; returns a
                               function that restores the previous ones, or None;
 ``step_hooks(physics)``       callables run once per control step after the
-                              physics steps (state projection).
+                              physics steps (state projection);
+``native_row(physics)``       (kind, int row, float row) of the native stage
+                              callbacks (``afc_mujoco.native``), or None when
+                              the model has no kernel (the Python callbacks run);
+``bind_native(ints, flts)``   the rows the native callbacks read, so that a
+                              fault (loss, supply pressure) rewrites them.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numpy as np
 
 import actuators
 
@@ -82,6 +88,12 @@ class NoStrut:
 
     def step_hooks(self, physics):
         return ()
+
+    def native_row(self, physics):
+        return _road_only()
+
+    def bind_native(self, ints, flts):
+        pass
 
     # faults and pressure sensing (nothing to do without a strut)
     def set_lost(self, lost: bool):
@@ -134,6 +146,12 @@ class IdealForce:
     def step_hooks(self, physics):
         return ()
 
+    def native_row(self, physics):
+        return _road_only()  # the lag is MuJoCo's own filter
+
+    def bind_native(self, ints, flts):
+        pass
+
     def set_lost(self, lost: bool):
         self.lost = lost
 
@@ -164,6 +182,7 @@ class ModelStrut:
         # The callbacks look the model's functions up here, so a fault can swap
         # the model (a supply-pressure drop) without reinstalling them.
         self._fns = [model.derivative, model.force]
+        self._native = None  # (ints, flts) rows of the native callbacks while they serve this strut
 
     def spec_hook(self, spec):
         a = spec.add_actuator()
@@ -242,11 +261,35 @@ class ModelStrut:
 
         return (project,) if box else ()
 
+    def native_row(self, physics):
+        from .native import kernels
+        self._bind(physics)
+        ints, flts = np.zeros(kernels.NI, dtype=np.int64), np.zeros(kernels.NF)
+        try:
+            kind = kernels.model_row(self.model, flts)
+        except KeyError:  # a model without a kernel: the Python callbacks
+            return None
+        ints[kernels.I_STRUT], ints[kernels.I_SID], ints[kernels.I_ADR] = self._strut, self._sid, self._adr
+        ints[kernels.I_TEN], ints[kernels.I_LOST] = self._ten, int(self.lost)
+        ints[kernels.I_NSTATE] = self.model.n_states
+        return kind, ints, flts
+
+    def bind_native(self, ints, flts):
+        self._native = None if ints is None else (ints, flts)
+
+    def _renative(self):
+        if self._native is not None:
+            from .native import kernels
+            ints, flts = self._native
+            ints[kernels.I_LOST] = int(self.lost)
+            kernels.model_row(self.model, flts)
+
     # ---- faults and pressure sensing ---------------------------------------
     def set_lost(self, lost: bool):
         """Actuator loss: the strut force is zero (the states go on)."""
         self.lost = lost
         self._fns[1] = (lambda x: 0.0) if lost else self.model.force
+        self._renative()
 
     def set_supply_factor(self, factor: float):
         """Supply pressure at ``factor`` [-] x nominal (1 restores it)."""
@@ -259,6 +302,7 @@ class ModelStrut:
         self._fns[0] = self.model.derivative
         if not self.lost:
             self._fns[1] = self.model.force
+        self._renative()
 
     def pressure_force(self, physics):
         """(A_a P_a - A_b P_b [N], A_a, A_b [m^2]) from the pressure states (the
@@ -267,6 +311,11 @@ class ModelStrut:
         if reading is None or not self.lost:
             return reading
         return 0.0, reading[1], reading[2]
+
+
+def _road_only():
+    from .native import kernels
+    return kernels.KIND_ROAD, np.zeros(kernels.NI, dtype=np.int64), np.zeros(kernels.NF)
 
 
 #: Kinds the rig realises with MuJoCo's own strut actuator (no model states).

@@ -38,6 +38,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
+from . import native
 from .rig.contract import OBSERVATION_KEYS, TRACE_COLUMNS
 from .rig.physics import TRACE_ROW
 
@@ -231,8 +232,18 @@ class RigTask(control.Task):
             qpos[qadr] = zq[k]
             qvel[dof] = zdq[k]
 
-        previous = mujoco.get_mjcb_control()
         physics.before_forward = (anchor,) + tuple(self._adapter.step_hooks(physics))
+        binding = self._native_binding(physics) if native.enabled() else None
+        if binding is not None:
+            binding.install()
+            try:
+                yield
+            finally:
+                binding.restore()
+                self._adapter.bind_native(None, None)
+                physics.before_forward = ()
+            return
+        previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(stage)
         extra = self._adapter.install_callbacks(physics)
         try:
@@ -242,3 +253,24 @@ class RigTask(control.Task):
             physics.before_forward = ()
             if extra is not None:
                 extra()
+
+    def _native_binding(self, physics):
+        """The native stage callbacks for this run (``afc_mujoco.native``), or None
+        when the adapter's model has no kernel."""
+        row = self._adapter.native_row(physics)
+        if row is None:
+            return None
+        from .native import kernels
+        from .native.callbacks import StageBinding
+        kind, ints, flts = row
+        drive, mass = physics.road_drive()
+        ints[kernels.I_DRIVE], ints[kernels.I_DOF] = drive, physics.road_dof()
+        flts[kernels.F_MASS] = mass
+        m = physics.model.ptr
+        rig_of = np.full(m.nu, -1, dtype=np.int64)
+        if kind != kernels.KIND_ROAD:
+            rig_of[ints[kernels.I_SID]] = 0
+        binding = StageBinding(physics.data.ptr, kind, self._road_zdd[None, :], self._inv_half, ints[None, :],
+                               flts[None, :], rig_of, m)
+        self._adapter.bind_native(binding.ints[0], binding.flts[0])
+        return binding

@@ -1,0 +1,83 @@
+"""Native (numba-compiled) stage callbacks: the road drive and the actuator ODEs.
+
+The Python callbacks of ``afc_mujoco.task`` and ``afc_mujoco.actuation`` are the
+reference; these kernels do the same arithmetic at native speed (a Python
+callback costs ~6 us per RK4 stage, a compiled one ~0.1 us).  They are used
+when they compile, unless switched off:
+
+    AFC_MUJOCO_NATIVE=0      the Python callbacks (the reference)
+    afc_mujoco.native.set_enabled(False)     the same, from Python
+
+A missing numba, a compile failure or an unsupported MuJoCo layout falls back
+to the Python path with one warning line; nothing runs half-native.
+
+Cold start: the first import in a fresh cache compiles the kernels (a few
+seconds, :data:`COMPILE_TIME`); the cache (``__pycache__`` beside the
+sources, or ``NUMBA_CACHE_DIR``) is reused by every later process, sweep
+workers included.  When the package directory is read-only (an installed
+wheel), the cache goes to ``$XDG_CACHE_HOME/afc-mujoco/numba``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+__all__ = ["enabled", "set_enabled", "load", "COMPILE_TIME"]
+
+_STATE = {"enabled": os.environ.get("AFC_MUJOCO_NATIVE", "1").strip().lower() not in ("0", "false", "no", "off"),
+          "module": None, "failed": False}
+
+#: Seconds the first :func:`load` of this process took (import + compile or cache load), or None.
+COMPILE_TIME: list = [None]
+
+
+def _cache_dir():
+    """Give numba a writable cache when the package directory is not."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    here = Path(__file__).parent
+    if os.access(here, os.W_OK):
+        return
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    target = Path(base) / "afc-mujoco" / "numba"
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        target = Path(tempfile.gettempdir()) / f"afc-mujoco-numba-{os.getuid()}"
+        target.mkdir(parents=True, exist_ok=True)
+    os.environ["NUMBA_CACHE_DIR"] = str(target)
+
+
+def enabled() -> bool:
+    """True when the native callbacks are switched on *and* compiled."""
+    return _STATE["enabled"] and load() is not None
+
+
+def set_enabled(on: bool) -> None:
+    """Switch the native callbacks on (when they compile) or off (the Python reference)."""
+    _STATE["enabled"] = bool(on)
+
+
+def load():
+    """The compiled ``callbacks`` module, or None (after one warning) when it cannot be built."""
+    if _STATE["module"] is not None or _STATE["failed"]:
+        return _STATE["module"]
+    t0 = time.perf_counter()
+    try:
+        _cache_dir()
+        from . import callbacks
+        callbacks.control.ctypes  # noqa: B018 -- compiled (or loaded from the cache) here
+        callbacks.act_dyn.ctypes  # noqa: B018
+    except Exception as exc:  # numba missing or broken, LLVM failure, an unknown MuJoCo layout
+        _STATE["failed"] = True
+        warnings.warn(f"afc_mujoco.native: native stage callbacks unavailable ({type(exc).__name__}: "
+                      f"{str(exc).splitlines()[0] if str(exc) else ''}); using the Python callbacks",
+                      RuntimeWarning, stacklevel=2)
+        return None
+    COMPILE_TIME[0] = time.perf_counter() - t0
+    _STATE["module"] = callbacks
+    return callbacks
