@@ -33,7 +33,7 @@ def test_the_four_run_headline_compiles_three_rigs(count_compiles):
     sc = load_scenario(HEADLINE, overrides=["duration=0.05"])
     assert len(count_compiles) == 2  # validation: the passive rig and the nominal rig
     result = simulate(sc)
-    assert len(result.runs) == 4
+    assert len(result.runs) == len(sc.controllers)
     assert len(count_compiles) == 3
     simulate(sc)  # a second simulate of the same scenario compiles nothing
     assert len(count_compiles) == 3

@@ -1,5 +1,8 @@
 """The seed's headline with the hydraulic strut and its force loop at 1 kHz, and
-the strut's force-tracking targets.  The scenarios are the shipped files."""
+the strut's force-tracking targets.  The scenarios are the shipped files: their
+``pid`` and ``lqr`` runs carry the gains the league tuned
+(``afc-mujoco league scenarios/league/default.toml``), ``pid_seed_gains`` the
+seed's printed PID gains."""
 
 import pytest
 
@@ -11,25 +14,31 @@ SEED = assets.scenarios_dir() / "seed"
 SCHEMES = ("pid_afc", "skyhook_afc")
 
 
-def _reductions(name):
+def _reductions(name, baseline="pid"):
     res = simulate(load_scenario(SEED / f"{name}.toml"))
     m = {k: r.metrics for k, r in res.runs.items()}
     out = {}
     for scheme in SCHEMES:
         for key in ("body_acc_rms", "body_disp_rms"):
             out[(scheme, key)] = (100 * (1 - m[scheme][key] / m["passive"][key]),
-                                  100 * (1 - m[scheme][key] / m["pid"][key]))
+                                  100 * (1 - m[scheme][key] / m[baseline][key]))
     return out
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["headline_hydraulic_sine_1p5hz_3p5cm", "headline_hydraulic_sine_0p8hz_1p25cm"])
-def test_afc_schemes_meet_the_headline_on_the_seed_sines(name):
-    """>= 70 % reduction against passive and >= 50 % against PID, RMS body
-    acceleration and displacement (measured: 97-100 % on both)."""
-    for (scheme, key), (vs_passive, vs_pid) in _reductions(name).items():
+@pytest.mark.parametrize("baseline", ["pid", "lqr", "pid_seed_gains"])
+def test_afc_schemes_meet_the_headline_on_the_seed_sines(name, baseline):
+    """>= 70 % reduction against passive and >= 50 % against the baseline, RMS body
+    acceleration and displacement.  Measured (1.5 Hz 3.5 cm / 0.8 Hz 1.25 cm): vs
+    passive 97.5-99.9 %; vs the league-tuned PID 73.5-87.8 % / 96.1-98.4 % (the
+    least: pid_afc's displacement on the 1.5 Hz sine, 23.5 points of margin); vs the
+    tuned LQR 94.2-99.7 %; vs the seed's printed gains 97.1-99.8 %.  The league
+    itself (scenarios/league/default.toml) judges over nine roads under a tyre-load
+    limit these AFC settings break on rough roads: there the claim does not hold."""
+    for (scheme, key), (vs_passive, vs_base) in _reductions(name, baseline).items():
         assert vs_passive >= 70.0, (scheme, key, vs_passive)
-        assert vs_pid >= 50.0, (scheme, key, vs_pid)
+        assert vs_base >= 50.0, (scheme, key, baseline, vs_base)
 
 
 @pytest.mark.xfail(strict=True, reason=(
