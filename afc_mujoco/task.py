@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import contextlib
 from collections import deque
+from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -42,7 +43,31 @@ from . import native
 from .rig.contract import OBSERVATION_KEYS, TRACE_COLUMNS
 from .rig.physics import TRACE_ROW
 
-__all__ = ["RigTask", "OBSERVATION_KEYS", "TRACE_COLUMNS"]
+__all__ = ["RigTask", "Observation", "OBSERVATION_KEYS", "TRACE_COLUMNS"]
+
+
+class Observation(Mapping):
+    """The sensor readings by name (keys :data:`OBSERVATION_KEYS`, SI) over one
+    preallocated array that the lean loop overwrites every control step: a
+    controller reads ``obs["body_acc"]`` as from the dict of
+    :meth:`RigTask.get_observation`, and nothing is built per step.  (A
+    controller that keeps readings keeps the numbers, not this view.)"""
+
+    __slots__ = ("values", "_index")
+
+    def __init__(self):
+        #: float64 (len(OBSERVATION_KEYS),): the readings in key order.
+        self.values = np.zeros(len(OBSERVATION_KEYS))
+        self._index = {k: j for j, k in enumerate(OBSERVATION_KEYS)}
+
+    def __getitem__(self, key: str) -> float:
+        return float(self.values[self._index[key]])
+
+    def __iter__(self):
+        return iter(OBSERVATION_KEYS)
+
+    def __len__(self) -> int:
+        return len(OBSERVATION_KEYS)
 
 
 class RigTask(control.Task):
@@ -142,6 +167,38 @@ class RigTask(control.Task):
         if self._faults is not None:
             obs = self._faults.observe(obs)
         return obs
+
+    def lean_stepper(self, physics, n_sub_steps: int, observe: bool = True):
+        """``step(action) -> Observation``: one control step as ``control.Environment.step``
+        runs it (before_step, the physics steps, after_step, the observation)
+        without its TimeStep, reward and termination, the observation written
+        into one :class:`Observation`.  Only for runs without a sensor model or
+        faults (whose observation is the exact readings); ``observe=False``
+        (an open-loop controller) reads the clock ``t`` alone."""
+        if self._sensors is not None or self._faults is not None:
+            raise ValueError("the lean loop needs exact readings (no sensor model, no faults)")
+        obs = Observation()
+        values = obs.values
+        # before_step without sensors and faults is the adapter's apply
+        before, after, phys_step, read = self._adapter.apply, self.after_step, physics.step, physics.read_into
+        read(values)
+        if observe:
+            def step(action):
+                before(action, physics)
+                phys_step(n_sub_steps)
+                after(physics)
+                read(values)
+                return obs
+        else:  # an open-loop output may still follow the clock
+            data = physics.data.ptr
+
+            def step(action):
+                before(action, physics)
+                phys_step(n_sub_steps)
+                after(physics)
+                values[0] = data.time
+                return obs
+        return obs, step
 
     def get_reward(self, physics):
         return 0.0

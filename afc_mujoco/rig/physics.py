@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import Physics, wrapper
 
-from .contract import (ACCELEROMETERS, BODY, BODY_Z, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
+from .contract import (ACCELEROMETERS, BODY, BODY_Z, OBSERVATION_KEYS, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
                        SUSPENSION, TYRE, WHEEL_Z, RigParams)
 from .model import RigError
 
@@ -59,6 +59,13 @@ class RigPhysics(Physics):
         self._tyre = m.tendon(TYRE).id
         #: The compiled rig's physical values (SI).
         self.rig = RigParams.from_model(m)
+        self._ctrl_seen = b""
+        self._fresh = None
+        self._rk4 = m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        # read_into: sensordata addresses and offsets (1 g off the accelerometers) per OBSERVATION_KEYS[1:]
+        self._obs_idx = np.array([self._sens[n] for n in OBSERVATION_KEYS[1:]], dtype=np.intp)
+        self._obs_off = np.array([self.rig.gravity if n in ACCELEROMETERS else 0.0 for n in OBSERVATION_KEYS[1:]])
+        self._obs_tmp = np.zeros(len(self._obs_idx))
 
     #: Callables run between the last ``mj_step`` and the ``mj_forward`` of
     #: :meth:`step`: the task re-anchors the road piston on the exact profile
@@ -73,18 +80,25 @@ class RigPhysics(Physics):
         so a bad state is never silently replaced by the initial one: it stays
         (NaN or growing) and the check after the step raises :class:`Diverged`
         -- as does any MuJoCo warning (e.g. a NaN command, which MuJoCo would
-        otherwise zero and carry on)."""
+        otherwise zero and carry on).
+
+        With :attr:`lean` the first physics step reuses the ``mj_forward`` that
+        ended the previous control step (see :meth:`_first_step`)."""
         m, d = self.model.ptr, self.data.ptr
         t0 = d.time
         sub = self.substep_hook
+        first = self._first_step if self.lean else mujoco.mj_step
         if sub is None:
-            mujoco.mj_step(m, d, nstep)
+            first(m, d)
+            if nstep > 1:
+                mujoco.mj_step(m, d, nstep - 1)
         else:  # a consistent read-out after every physics step
             for _ in range(nstep - 1):
-                mujoco.mj_step(m, d)
+                first(m, d)
                 mujoco.mj_forward(m, d)
+                self._mark_forwarded(d)
                 sub()
-            mujoco.mj_step(m, d)
+            first(m, d)
         for hook in self.before_forward:
             hook()
         mujoco.mj_forward(m, d)
@@ -92,11 +106,43 @@ class RigPhysics(Physics):
         lim = self.divergence_limit
         if not (abs(q[self._qs] - q[self._qr]) < lim and abs(q[self._qu] - q[self._qr]) < lim) \
                 or self._warnings.tobytes() != self._no_warnings:
+            self._fresh = None
             counts = d.warning.number
             names = [mujoco.mjtWarning(j).name for j in range(len(counts)) if counts[j]]
             if not names:
                 names = [f"body or wheel more than {lim} m from the road (or not finite)"]
             raise Diverged(t0, d.time, names)
+        self._mark_forwarded(d)
+
+    #: Reuse the closing ``mj_forward`` of a control step in the next RK4 step
+    #: (set by the simulation loop for runs without faults, which may change
+    #: the model between steps; off for a Physics driven from outside).
+    lean = False
+    _fresh = None
+
+    def _mark_forwarded(self, d) -> None:
+        if self.lean:
+            self._ctrl_seen = d.ctrl.tobytes()  # 10x cheaper than an array comparison
+            self._fresh = d.time
+
+    def _first_step(self, m, d) -> None:
+        """One ``mj_step`` with its leading ``mj_forward`` cut to what changed.
+
+        An RK4 ``mj_step`` is checkPos, checkVel, ``mj_forward``, checkAcc,
+        ``mj_RungeKutta``.  Right after :meth:`step`'s closing forward (at a
+        state that passed the divergence check) the position and velocity
+        stages are those of the current state, so only the actuation onwards
+        is recomputed when a control changed (``mj_forwardSkip`` past the
+        velocity stage: the stage callback, actuation, acceleration, sensors),
+        and nothing when none did -- the same values, bit for bit."""
+        if self._fresh != d.time or not self._rk4:
+            mujoco.mj_step(m, d)
+            return
+        self._fresh = None
+        if d.ctrl.tobytes() != self._ctrl_seen:
+            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        mujoco.mj_checkAcc(m, d)
+        mujoco.mj_RungeKutta(m, d, 4)
 
     #: Called after every physics step but the last of :meth:`step` (with the
     #: data forwarded), to record the trace at the physics rate.
@@ -159,10 +205,20 @@ class RigPhysics(Physics):
             "f_act": float(s[a["f_act"]]),
         }
 
+    def read_into(self, values: np.ndarray) -> None:
+        """Write :meth:`readings` into ``values`` in the order of
+        :data:`~afc_mujoco.rig.contract.OBSERVATION_KEYS` (the same numbers; no
+        allocation: the lean loop's observation)."""
+        d = self.data.ptr
+        np.take(d.sensordata, self._obs_idx, out=self._obs_tmp)
+        np.subtract(self._obs_tmp, self._obs_off, out=values[1:])
+        values[0] = d.time
+
     # --- the road piston
     def set_rest(self, z_road: float, zd_road: float) -> None:
         """Put the whole rig at its loaded equilibrium shifted by the road height
         ``z_road`` [m], at rest but for the piston's velocity ``zd_road`` [m/s]."""
+        self._fresh = None
         d = self.data.ptr
         d.qpos[:] = z_road
         d.qvel[:] = 0.0
@@ -193,6 +249,7 @@ class RigPhysics(Physics):
     def add_body_mass(self, delta: float) -> None:
         """Add ``delta`` [kg] to the sprung mass (a payload put on or taken off);
         this run's model only (the compiled model is copied per run)."""
+        self._fresh = None
         m = self.model.ptr
         m.body_mass[m.body(BODY).id] += delta
 
