@@ -107,10 +107,21 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
         loop.reset()
     sig = np.zeros((n + 1, len(sig_names)))
     controller.reset()
-    step = env.step
+    # The lean loop (exact readings, no faults): the Task's and Physics' hooks
+    # in control.Environment's order without its TimeStep, an observation view
+    # instead of a dict, and the closing mj_forward reused by the next step.
+    lean = sensors is None and faults is None
+    physics.lean = faults is None
+    if not lean:
+        env_step = env.step
+
+        def step(u):
+            return env_step(u).observation
     with task.callbacks(physics):
         obs = env.reset().observation
         task.start_trace(physics)
+        if lean:
+            obs, step = task.lean_stepper(physics, n_sub, observe=loop is not None or not controller.open_loop)
         k = 0
         try:
             if loop is None:
@@ -119,14 +130,14 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                     f_cmd[k] = f
                     if sig_names:
                         sig[k] = controller.signals()
-                    obs = step(f).observation
+                    obs = step(f)
             else:
                 for k in range(n):
                     f = controller(obs)
                     f_cmd[k] = f
                     u = loop(f, obs)
                     sig[k] = controller.signals() + (u,)
-                    obs = step(u).observation
+                    obs = step(u)
         except Diverged as exc:
             row = task.last_row()
             state = (f"z_s = {row['z_s']:.6g} m, z_u = {row['z_u']:.6g} m, z_r = {row['z_r']:.6g} m, "
@@ -139,6 +150,7 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                 f"t = {exc.time:.4f} s to {exc.end:.4f} s (step {k}; {', '.join(exc.warnings)}); "
                 f"last good state: {state}") from None
     physics.substep_hook = None
+    physics.lean = False
     f_cmd[n] = f_cmd[n - 1] if n else 0.0
     if sig_names and n:
         sig[n] = sig[n - 1]
