@@ -192,6 +192,12 @@ def main(argv: list[str] | None = None) -> int:
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
         print("interrupted: the output folder is as it was, no temporary file left", file=sys.stderr)
+        if argv is None:
+            # As the program: exit now.  An interrupt that landed inside an import
+            # would otherwise make the interpreter end itself by SIGINT at exit.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
         return 130
     finally:
         # As the program, a signal after the work is done is ignored (the exit

@@ -48,10 +48,10 @@ def blame_overrides(lines: list[str], source: str, resolved: dict[str, str]) -> 
     for line in lines:
         if resolved and line.startswith(prefix):
             key = line[len(prefix):].split(": ", 1)[0]
-            hit = next((item for path, item in resolved.items()
-                        if key == path or key.startswith(path + ".") or path.startswith(key + ".")), None)
-            if hit is not None:
-                shown = one_line(hit if len(hit) <= 80 else hit[:77] + "...")
+            hits = [item for path, item in resolved.items()
+                    if key == path or key.startswith(path + ".") or path.startswith(key + ".")]
+            if hits:
+                shown = " --set ".join(one_line(h if len(h) <= 80 else h[:77] + "...") for h in hits)
                 line = f"--set {shown} (over {source}): {line[len(prefix):]}"
         out.append(line)
     return out

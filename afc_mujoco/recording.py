@@ -146,8 +146,8 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
                 rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=ts[extra]))
             road = f"/plots/road/{name}"
             rec.send_columns(road, indexes=[times], columns=rr.Scalars.columns(scalars=ts["z_r"]))
-        try:
-            rec.flush()
+        try:   # bounded: a writer thread that died on a full disk may never report back
+            rec.flush(timeout_sec=_FLUSH_TIMEOUT)
         except RuntimeError as exc:    # the sink's writer thread failed (a full disk, an I/O error)
             raise _sink_error(tmp, exc) from None
         rec.disconnect()
@@ -161,6 +161,12 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
         if not ok:
             tmp.unlink(missing_ok=True)
     return path
+
+
+#: Longest wait for the recording to reach the disk [s].
+_FLUSH_TIMEOUT = 300.0
+#: Free space [bytes] below which the file system is taken as full after the recording.
+_MIN_FREE = 64 << 10
 
 
 def _sink_error(tmp: Path, exc: Exception) -> OSError:
@@ -179,5 +185,6 @@ def _check_written(tmp: Path) -> None:
         size = os.fstat(fd).st_size
     finally:
         os.close(fd)
-    if size == 0:
-        raise OSError(errno.ENOSPC, "the recording could not be written (disk full?)", str(tmp))
+    st = os.statvfs(tmp.parent)
+    if size == 0 or st.f_bavail * st.f_frsize < _MIN_FREE:   # the sink stops silently on a full disk
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))

@@ -316,6 +316,11 @@ def _format_errors(exc: ValidationError, source: str) -> list[str]:
             msg = f"unknown kind {short_repr(err['ctx'].get('tag', err['input']))}; {known_names(err['ctx'].get('tag'), known)}"
         elif err["type"] == "literal_error" and isinstance(err.get("input"), str):
             msg = f"{err['msg']}, got {short_repr(err['input'])}{did_you_mean(err['input'], literals(err))}"
+        elif err["type"] == "string_pattern_mismatch" and cleaned[-1:] == ["name"]:
+            msg = (f"{short_repr(err['input'])} is not a safe name: letters, digits, '_', '.' and '-', "
+                   "not starting with '.' or '-'")
+        elif err["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
         elif err["type"] == "union_tag_not_found":
             msg = "missing `kind`"
         lines.append(f"{source}: {key}: {msg}")

@@ -87,7 +87,7 @@ def check_out_dir(out: str | os.PathLike) -> Path:
             raise _fail(Path(raw), f"folder name {part[:40]!r}... is {len(os.fsencode(part))} bytes; "
                                    f"at most {limit} on this file system")
     if len(os.fsencode(out.name)) + _NAME_ROOM > limit:
-        raise _fail(Path(raw), f"folder name is {len(os.fsencode(out.name))} bytes; at most "
+        raise _fail(Path(out.name[:40] + "..."), f"folder name is {len(os.fsencode(out.name))} bytes; at most "
                                f"{limit - _NAME_ROOM} (room for the staging name)")
     try:
         st = os.stat(existing)
@@ -276,5 +276,8 @@ class StagedFolder:
                 if self.path is not None and trash and not os.path.lexists(self.out):
                     with contextlib.suppress(OSError):   # failed between the two renames: put it back
                         os.rename(trash.pop(), self.out)
-                for folder in trash:
-                    shutil.rmtree(folder, ignore_errors=True)
+                for folder in trash:   # (a --out that was a link was swapped as the link)
+                    if os.path.islink(folder):
+                        os.unlink(folder)
+                    else:
+                        shutil.rmtree(folder, ignore_errors=True)

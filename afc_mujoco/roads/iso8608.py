@@ -50,6 +50,9 @@ class _UniformQuintic:
 
 
 _POINTS_PER_WAVELENGTH = 16  # grid points per wavelength of the band's highest frequency
+#: Largest profile grid [points] (length x n_max x 16): a few hundred MB of spline
+#: coefficients while the road is built; the default road uses 181 000.
+MAX_GRID_POINTS = 4_000_000
 
 
 @lru_cache(maxsize=4)
@@ -131,6 +134,11 @@ class Iso8608(Road):
         k_lo, k_hi = math.ceil(self.n_min * L - 1e-9), math.floor(self.n_max * L + 1e-9)
         if k_hi - k_lo < 1:
             raise self._fail(f"length {L:g} m resolves fewer than 2 frequencies in the band; make it longer")
+        points = _POINTS_PER_WAVELENGTH * k_hi
+        if points > MAX_GRID_POINTS:
+            raise self._fail(f"length x n_max = {L:g} m x {self.n_max:g} cycles/m needs {points:.3g} grid points; "
+                             f"at most {MAX_GRID_POINTS:.0e} (length <= "
+                             f"{MAX_GRID_POINTS / _POINTS_PER_WAVELENGTH / self.n_max:.4g} m at this n_max)")
         gd_n0 = classes[self.road_class]
         n, amp, phase, profile = _iso8608_profile(gd_n0, L, k_lo, k_hi, self.seed)
         for name, value in [("_gd_n0", gd_n0), ("_n", n), ("_amp", amp), ("_phase", phase), ("_profile", profile)]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import MISSING, dataclass
 from typing import Any
@@ -12,7 +13,13 @@ from scipy.interpolate import BSpline, make_interp_spline
 
 from .base import Array, Road, RoadError, _param, _private, register_road
 
-__all__ = ["CsvRoad"]
+__all__ = ["CsvRoad", "MAX_FILE_BYTES", "MAX_ROWS", "MAX_FIELD"]
+
+#: Largest road file [bytes], rows and field [characters]: a road of a million
+#: samples (an hour at 1 kHz with room to spare) is ~30 MB.
+MAX_FILE_BYTES = 64 << 20
+MAX_ROWS = 2_000_000
+MAX_FIELD = 100
 
 
 def _rest_spline(tau: Array, z: Array) -> tuple[BSpline, BSpline, BSpline]:
@@ -73,11 +80,22 @@ def _read_csv(path: str) -> tuple[Array, Array]:
     def fail(msg: str) -> RoadError:
         return RoadError(f"road 'csv': {path}: {msg}")
 
+    from ..tomlio import read_regular
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            lines = list(enumerate(csv.reader(fh), start=1))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise fail(f"cannot read: {exc}") from exc
+        text = read_regular(path, MAX_FILE_BYTES, "road file").decode("utf-8")
+    except OSError as exc:
+        raise fail(f"cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:       # not a regular file, too large, not UTF-8
+        raise fail(f"cannot read: {exc}") from None
+    if text.count("\n") > MAX_ROWS:
+        raise fail(f"more than {MAX_ROWS} lines, the limit of a road file")
+    try:
+        lines = list(enumerate(csv.reader(io.StringIO(text, newline="")), start=1))
+    except csv.Error as exc:        # e.g. a field over the csv module's limit
+        raise fail(f"not a CSV table: {exc}") from None
+    long = next(((n, len(c)) for n, row in lines for c in row if len(c) > MAX_FIELD), None)
+    if long is not None:
+        raise fail(f"line {long[0]}: a field of {long[1]} characters; at most {MAX_FIELD}")
     lines = [(n, row) for n, row in lines if row and "".join(row).strip() and not row[0].lstrip().startswith("#")]
     if not lines:
         raise fail("empty file (need a header 't,z_r' and at least 2 rows)")

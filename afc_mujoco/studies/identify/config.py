@@ -30,7 +30,7 @@ METHODS = ("bp", "pso", "pso_bp")
 
 
 class RoadRecord(Strict):
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="label of this record")
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100, description="label of this record")
     scenario: str = Field(..., description="scenario TOML, relative to the study file")
     overrides: list[str] = Field(default_factory=list, description="key=value overrides of the scenario")
     run: Optional[str] = Field(None, description="the run (controller name) recorded; default: the only one")
@@ -119,7 +119,7 @@ class OutputConfig(Strict):
 class IdentifyStudy(Strict):
     """An identification study (seed ch. 4)."""
 
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="also the default output folder runs/<name>/")
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100, description="also the default output folder runs/<name>/")
     description: str = ""
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
     data: DataConfig

@@ -25,6 +25,9 @@ from ..common import read_study
 __all__ = ["OBJECTIVE_METRICS", "Variable", "ChoiceConfig", "OptimiseStudy", "EvalJob", "LoadedStudy",
            "load_optimise_study", "match_run"]
 
+#: Most evaluations of one study (population x (generations + 1)); the shipped ones use ~150.
+MAX_EVALUATIONS = 100_000
+
 #: Metrics that can be minimised (lift_off_time is "larger is better" and often undefined).
 OBJECTIVE_METRICS = tuple(k for k in METRIC_KEYS if k != "lift_off_time")
 
@@ -71,7 +74,7 @@ class ChoiceConfig(Strict):
 class OptimiseStudy(Strict):
     """A NSGA-II search over the gains of one run of a scenario."""
 
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="also the default output folder runs/<name>/")
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100, description="also the default output folder runs/<name>/")
     description: str = ""
     scenario: str = Field(..., description="base scenario TOML, relative to the study file")
     run: str = Field(..., description="name (or kind) of the run of the base scenario to tune")
@@ -95,6 +98,13 @@ class OptimiseStudy(Strict):
         if len(set(v)) != len(v):
             raise ValueError("must not repeat")
         return v
+
+    @model_validator(mode="after")
+    def _bounded(self):
+        n = self.population * (self.generations + 1)
+        if n > MAX_EVALUATIONS:
+            raise ValueError(f"population x (generations + 1) = {n:.3g} evaluations; at most {MAX_EVALUATIONS}")
+        return self
 
     @field_validator("variables")
     @classmethod

@@ -32,6 +32,11 @@ __all__ = ["Uniform", "LogUniform", "Normal", "Choice", "Range", "MonteCarlo", "
 
 # ---- the sweep file ----------------------------------------------------------
 
+#: Most cases of one sweep (grid points x Monte Carlo samples; each case is a
+#: scenario run, its metrics kept in memory).
+MAX_CASES = 100_000
+
+
 class Uniform(Strict):
     dist: Literal["uniform"]
     low: float
@@ -115,6 +120,10 @@ class Range(Strict):
                 raise ValueError(f"stop ({self.stop}) is not start ({self.start}) + a whole number of steps ({self.step})")
         return self
 
+    def count(self) -> int:
+        """How many values the range holds (without listing them)."""
+        return int(round((self.stop - self.start) / self.step)) + 1 if self.step is not None else self.num
+
     def values(self) -> list[float]:
         if self.step is not None:
             n = int(round((self.stop - self.start) / self.step)) + 1
@@ -129,7 +138,7 @@ GridValues = Annotated[Union[Annotated[list[Any], Tag("list")], Annotated[Range,
 
 
 class MonteCarlo(Strict):
-    n: int = Field(..., ge=1, description="number of samples")
+    n: int = Field(..., ge=1, le=MAX_CASES, description="number of samples")
     dists: dict[str, Distribution] = Field(..., min_length=1)
 
     @model_validator(mode="before")
@@ -160,7 +169,7 @@ class PlotConfig(Strict):
 class SweepFile(Strict):
     """The validated content of a sweep file."""
 
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=100)
     description: str = ""
     scenario: str = Field(..., description="base scenario: relative to the sweep file, else shipped scenarios/")
     seed: int = Field(0, ge=0, description="root seed")
@@ -188,6 +197,11 @@ class SweepFile(Strict):
                 raise ValueError(f"malformed key {k!r}")
             if k == "seed":
                 raise ValueError("`seed` cannot be swept: case seeds derive from the root `seed` (see `seed_by`)")
+        sizes = [v.count() if isinstance(v, Range) else len(v) for v in self.grid.values()]
+        n = math.prod(sizes) * (self.monte_carlo.n if self.monte_carlo else 1)
+        if n > MAX_CASES:
+            parts = " x ".join([str(k) for k in sizes] + ([f"n = {self.monte_carlo.n}"] if self.monte_carlo else []))
+            raise ValueError(f"{parts} = {n:.3g} cases; at most {MAX_CASES} in one sweep")
         if self.plot.x is not None and self.plot.x not in keys:
             raise ValueError(f"plot.x = {self.plot.x!r} is not a swept key ({', '.join(keys)})")
         return self
