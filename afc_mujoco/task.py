@@ -206,6 +206,16 @@ class RigTask(control.Task):
     def action_spec(self, physics):
         return specs.Array(shape=(1,), dtype=float, name="actuator_command")
 
+    @property
+    def road_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(z_r [m], z_r' [m/s], z_r'' [m/s^2]) on the half-step grid t = i h/2."""
+        return self._road_zq, self._road_zdq, self._road_zdd
+
+    @property
+    def inv_half(self) -> float:
+        """2/h [1/s]: a time's index on the half-step grid is int(t * inv_half + 0.5)."""
+        return self._inv_half
+
     # ---- trace -------------------------------------------------------------
     @property
     def n_rows(self) -> int:

@@ -1,0 +1,353 @@
+"""``simulate_batch(scenarios) -> list[Result]``: many runs stepped at once.
+
+The runs of a batch that share a structure -- MJCF, timestep, integrator,
+control period, duration and actuator kind (parameters may differ) -- become
+N rigs of one MjModel (each rig's spec compiled at its own equilibrium, then
+attached under a prefix ``r<i>/``).  One ``mj_step`` advances them all; the
+native stage callbacks (``afc_mujoco.native``) drive every road piston and
+integrate every strut; the per-step work (anchoring, projection, trace,
+observations) is one numpy operation over the N rigs; each run keeps its own
+controller and force loop, called on its own observation view.  The rigs share
+no degree of freedom, constraint or contact, so each one's numbers are those
+of its single run (tests/test_batch.py holds them to 1e-9 relative).
+
+Runs that cannot be batched take the single path (:func:`simulate_run`): a
+sensor model, faults, a physics-rate trace, a model without a native kernel,
+the native callbacks switched off, or a group of one.  A batch in which any rig
+diverges or MuJoCo warns is re-run on the single path, so a failure is
+reported exactly as a single run reports it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+
+import mujoco
+import numpy as np
+
+from . import actuation, assets, native
+from . import metrics as _metrics
+from .build import run_parts
+from .controllers import CONTROLLERS
+from .rig import RigParams
+from .rig import model as _rig_model
+from .rig.contract import (ACCELEROMETERS, BODY_Z, OBSERVATION_KEYS, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT, TRACE_COLUMNS,
+                           TYRE, WHEEL_Z)
+from .scenario import make_scenario_road
+from .sensors import needs_model
+from .simulation import Result, RunResult, SimulationError, simulate_run
+from .task import Observation, RigTask
+
+__all__ = ["simulate_batch", "batch_key", "BatchError"]
+
+
+class BatchError(ValueError):
+    """Runs of different structure were forced into one model."""
+
+
+def batch_key(sc, index: int = 0):
+    """The structure of run ``index`` of ``sc``: runs with equal keys share one
+    batched model; None when the run takes the single path."""
+    cfg = sc.controllers[index]
+    if needs_model(sc.sensors, sc.daq) or sc.faults or sc.output.trace == "physics" or not native.enabled():
+        return None
+    strut = CONTROLLERS[cfg.kind].needs_actuator
+    kind = sc.actuator.kind if strut else "none"
+    if kind not in actuation.NATIVE:
+        model = actuation.make_adapter(kind, **sc.actuator.adapter_args()).model
+        if model.name not in ("hydraulic", "pneumatic"):
+            return None
+        kind = (kind, model.n_states)
+    elif kind == "ideal":
+        kind = ("ideal", sc.actuator.adapter_args().get("tau", 0.0) > 0.0)
+    return (str(assets.resolve_mjcf(sc.rig.mjcf, sc.base_dir)), sc.sim.timestep, sc.sim.integrator,
+            sc.sim.n_sub_steps, sc.n_control_steps, kind)
+
+
+def simulate_batch(scenarios, max_batch: int = 256, keep_going: bool = False) -> list[Result]:
+    """Every run of every scenario, the batchable ones N at a time; one Result per scenario.
+
+    max_batch: most rigs in one model.  keep_going: as :func:`simulate`'s (a
+    diverged run is listed in ``Result.failed`` instead of raising)."""
+    t0 = time.perf_counter()
+    jobs = [(i, j) for i, sc in enumerate(scenarios) for j in range(len(sc.controllers))]
+    groups, single = defaultdict(list), []
+    for i, j in jobs:
+        key = batch_key(scenarios[i], j)
+        (single.append((i, j)) if key is None else groups[key].append((i, j)))
+    out: dict = {}  # (scenario, run) -> RunResult or SimulationError
+    for key, members in groups.items():
+        for start in range(0, len(members), max_batch):
+            chunk = members[start:start + max_batch]
+            if len(chunk) == 1:
+                single.extend(chunk)
+                continue
+            try:
+                out.update(zip(chunk, _Batch([(scenarios[i], j) for i, j in chunk]).run()))
+            except _Fallback:
+                single.extend(chunk)
+    for i, j in single:
+        try:
+            out[(i, j)] = simulate_run(scenarios[i], j)
+        except SimulationError as exc:
+            out[(i, j)] = exc
+    results = []
+    for i, sc in enumerate(scenarios):
+        runs, failed = {}, {}
+        for j in range(len(sc.controllers)):
+            r = out[(i, j)]
+            if isinstance(r, SimulationError):
+                if not keep_going:
+                    raise r
+                failed[sc.run_names()[j]] = {"controller": sc.controllers[j].kind, "error": str(r)}
+            else:
+                runs[r.name] = r
+        res = Result(scenario=sc, runs=runs, wall_time=time.perf_counter() - t0, failed=failed)
+        if len(runs) > 1:
+            res.comparison = _metrics.comparison_table({k: r.metrics for k, r in runs.items()},
+                                                       {k: r.controller for k, r in runs.items()})
+        results.append(res)
+    return results
+
+
+class _Fallback(Exception):
+    """The batch diverged or MuJoCo warned: its runs go the single path."""
+
+
+def _child_spec(sc, adapter):
+    """The spec of one rig as :func:`afc_mujoco.build.plant_model` compiles it, at its equilibrium."""
+    params = {}
+    if sc.rig.set_name() is not None:
+        params.update(_rig_model.load_param_set(sc.rig.set_name()))
+    params.update(sc.rig.overrides() or {})
+    spec = _rig_model.build_spec(assets.resolve_mjcf(sc.rig.mjcf, sc.base_dir), params)
+    spec.option.timestep = float(sc.sim.timestep)
+    if sc.sim.integrator is not None:
+        spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sc.sim.integrator.upper()}")
+    adapter.spec_hook(spec)
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    _rig_model.set_equilibrium(spec)
+    return spec
+
+
+_OPTIONS = ("timestep", "integrator", "gravity", "disableflags", "enableflags", "jacobian", "cone", "solver",
+            "iterations", "tolerance", "ls_iterations", "ls_tolerance", "noslip_iterations", "impratio",
+            "wind", "density", "viscosity", "magnetic")
+
+
+class _Batch:
+    """N runs of one structure in one MjModel."""
+
+    def __init__(self, members):
+        keys = {batch_key(sc, j) for sc, j in members}
+        if len(keys) != 1 or None in keys:
+            raise BatchError(f"runs of different structure (MJCF, timestep, integrator, control period, duration, "
+                             f"actuator kind) cannot share one model: {sorted(map(str, keys))}")
+        self.members = members
+        parts = [run_parts(sc, sc.controllers[j]) for sc, j in members]
+        self.parts = parts
+        parent = mujoco.MjSpec()
+        for i, ((sc, j), (_, adapter, _, _)) in enumerate(zip(members, parts)):
+            child = _child_spec(sc, adapter)
+            if i == 0:
+                for name in _OPTIONS:
+                    if hasattr(child.option, name):
+                        setattr(parent.option, name, getattr(child.option, name))
+            parent.attach(child, prefix=f"r{i}/", frame=parent.worldbody.add_frame())
+        self.model = parent.compile()
+        self.data = mujoco.MjData(self.model)
+
+    def _ids(self, kind, name):
+        get = getattr(self.model, kind)
+        return np.array([get(f"r{i}/{name}").id for i in range(len(self.members))], dtype=np.intp)
+
+    def run(self) -> list[RunResult]:
+        t_start = time.perf_counter()
+        m, d, members, parts = self.model, self.data, self.members, self.parts
+        nr = len(members)
+        sc0 = members[0][0]
+        n, n_sub = sc0.n_control_steps, sc0.sim.n_sub_steps
+        jq = lambda j: m.jnt_qposadr[self._ids("joint", j)]  # noqa: E731
+        qs, qu, qr = jq(BODY_Z), jq(WHEEL_Z), jq(ROAD_Z)
+        vs, vr = m.jnt_dofadr[self._ids("joint", BODY_Z)], m.jnt_dofadr[self._ids("joint", ROAD_Z)]
+        strut, tyre = self._ids("actuator", STRUT), self._ids("tendon", TYRE)
+        drive = self._ids("actuator", ROAD_DRIVE)
+        sens = np.stack([m.sensor_adr[self._ids("sensor", s)] + (2 if s in ACCELEROMETERS else 0) for s in SENSORS],
+                        axis=1)
+        rigs = [RigParams.from_model(model) for model, _, _, _ in parts]
+        g = np.array([[r.gravity if s in ACCELEROMETERS else 0.0 for s in SENSORS] for r in rigs])
+        tasks = [RigTask(make_scenario_road(sc), n, sc.sim.timestep, n_sub, parts[k][1])
+                 for k, (sc, _) in enumerate(members)]
+        zq = np.stack([t.road_tables[0] for t in tasks])
+        zdq = np.stack([t.road_tables[1] for t in tasks])
+        zdd = np.stack([t.road_tables[2] for t in tasks])
+        inv_half = tasks[0].inv_half
+        lim = np.array([sc.sim.divergence_limit for sc, _ in members])
+        binding, cmd_idx, box = self._binding(zdd, inv_half, drive, strut)
+
+        # the episode start (RigTask.initialize_episode, the adapters' initialize)
+        mujoco.mj_resetData(m, d)
+        for k, (sc, _) in enumerate(members):
+            z0, zd0 = float(zq[k, 0]), float(zdq[k, 0])
+            for jnt in (BODY_Z, WHEEL_Z, ROAD_Z):
+                jid = m.joint(f"r{k}/{jnt}").id
+                d.qpos[m.jnt_qposadr[jid]] = z0
+                d.qvel[m.jnt_dofadr[jid]] = 0.0
+            d.qvel[vr[k]] = zd0
+        d.ctrl[:] = 0.0
+        d.act[:] = 0.0
+        for k, (_, adapter, _, _) in enumerate(parts):
+            if isinstance(adapter, actuation.ModelStrut):
+                sid = m.actuator(f"r{k}/{actuation.STATES_ACTUATOR}").id
+                adr, ns = int(m.actuator_actadr[sid]), adapter.model.n_states
+                d.act[adr:adr + ns] = adapter.model.initial_state(0.0)
+                d.ctrl[strut[k]] = adapter.model.force(d.act[adr:adr + ns].tolist())
+        trace = np.zeros((nr, n + 1, 7))
+        obs_all = np.zeros((nr, len(OBSERVATION_KEYS)))
+        views = []
+        for k in range(nr):
+            v = Observation()
+            v.values = obs_all[k]
+            views.append(v)
+        ctrls = [p[2] for p in parts]
+        loops = [p[3] for p in parts]
+        sig_names = [tuple(c.signal_names) + (("valve_cmd",) if lp is not None else ()) for c, lp in zip(ctrls, loops)]
+        sigs = [np.zeros((n + 1, len(s))) for s in sig_names]
+        f_cmd = np.zeros((nr, n + 1))
+        cmd = np.zeros(nr)
+        for c, lp in zip(ctrls, loops):
+            c.reset()
+            if lp is not None:
+                lp.reset()
+        binding.install()
+        try:
+            mujoco.mj_forward(m, d)
+            self._record(trace, 0, qs, qu, qr, vs, strut, tyre)
+            self._observe(obs_all, sens, g)
+            no_warn = bytes(d.warning.number.nbytes)
+            seen = d.ctrl.tobytes()
+            for k in range(n):
+                for r in range(nr):
+                    ob, c, lp = views[r], ctrls[r], loops[r]
+                    f = c(ob)
+                    f_cmd[r, k] = f
+                    if lp is None:
+                        if sig_names[r]:
+                            sigs[r][k] = c.signals()
+                        cmd[r] = f
+                    else:
+                        u = lp(f, ob)
+                        sigs[r][k] = c.signals() + (u,)
+                        cmd[r] = u
+                if cmd_idx is not None:
+                    d.ctrl[cmd_idx] = cmd
+                if d.ctrl.tobytes() != seen:  # as RigPhysics.step's lean first step
+                    mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+                mujoco.mj_checkAcc(m, d)
+                mujoco.mj_RungeKutta(m, d, 4)
+                if n_sub > 1:
+                    mujoco.mj_step(m, d, n_sub - 1)
+                i = int(d.time * inv_half + 0.5)
+                d.qpos[qr] = zq[:, i]
+                d.qvel[vr] = zdq[:, i]
+                if box is not None:
+                    adr, lo, hi = box
+                    d.act[adr] = np.minimum(np.maximum(d.act[adr], lo), hi)
+                mujoco.mj_forward(m, d)
+                q = d.qpos
+                if not (np.all(np.abs(q[qs] - q[qr]) < lim) and np.all(np.abs(q[qu] - q[qr]) < lim)) \
+                        or d.warning.number.tobytes() != no_warn:
+                    raise _Fallback
+                seen = d.ctrl.tobytes()
+                self._record(trace, k + 1, qs, qu, qr, vs, strut, tyre)
+                self._observe(obs_all, sens, g)
+        finally:
+            binding.restore()
+        wall = (time.perf_counter() - t_start) / nr
+        out = []
+        for r in range(nr):
+            try:
+                out.append(self._result(r, trace[r], f_cmd[r], sigs[r], sig_names[r], rigs[r], wall))
+            except SimulationError as exc:
+                out.append(exc)
+        return out
+
+    def _binding(self, zdd, inv_half, drive, strut):
+        """The native callbacks' rows for every rig; the command addresses; the state box."""
+        from .native import kernels
+        from .native.callbacks import StageBinding
+        m, nr = self.model, len(self.members)
+        ints, flts = np.zeros((nr, kernels.NI), dtype=np.int64), np.zeros((nr, kernels.NF))
+        rig_of = np.full(m.nu, -1, dtype=np.int64)
+        kind, cmd_idx, adr, lo, hi = kernels.KIND_ROAD, [], [], [], []
+        for k, (model, adapter, _, _) in enumerate(self.parts):
+            ints[k, kernels.I_DRIVE], ints[k, kernels.I_DOF] = drive[k], m.jnt_dofadr[m.joint(f"r{k}/{ROAD_Z}").id]
+            flts[k, kernels.F_MASS] = _piston_mass(model)
+            if isinstance(adapter, actuation.ModelStrut):
+                kind = kernels.model_row(adapter.model, flts[k])
+                sid = m.actuator(f"r{k}/{actuation.STATES_ACTUATOR}").id
+                a0 = int(m.actuator_actadr[sid])
+                ints[k, kernels.I_STRUT], ints[k, kernels.I_SID], ints[k, kernels.I_ADR] = strut[k], sid, a0
+                ints[k, kernels.I_TEN] = m.tendon(f"r{k}/suspension").id
+                ints[k, kernels.I_NSTATE] = adapter.model.n_states
+                rig_of[sid] = k
+                cmd_idx.append(sid)
+                for j, (b_lo, b_hi) in enumerate(adapter.model.state_bounds):
+                    adr.append(a0 + j)
+                    lo.append(b_lo)
+                    hi.append(b_hi)
+            elif isinstance(adapter, actuation.IdealForce):
+                cmd_idx.append(strut[k])
+        binding = StageBinding(self.data, kind, zdd, inv_half, ints, flts, rig_of, m)
+        box = (np.array(adr, dtype=np.intp), np.array(lo), np.array(hi)) if adr else None
+        return binding, (np.array(cmd_idx, dtype=np.intp) if cmd_idx else None), box
+
+    def _record(self, trace, k, qs, qu, qr, vs, strut, tyre):
+        d = self.data
+        row = trace[:, k]
+        row[:, 0] = d.time
+        row[:, 1] = d.qpos[qs]
+        row[:, 2] = d.qpos[qu]
+        row[:, 3] = d.qpos[qr]
+        row[:, 4] = d.qacc[vs]
+        row[:, 5] = d.actuator_force[strut]
+        row[:, 6] = d.ten_length[tyre]
+
+    def _observe(self, obs_all, sens, g):
+        d = self.data
+        obs_all[:, 0] = d.time
+        np.subtract(d.sensordata[sens], g, out=obs_all[:, 1:])
+
+    def _result(self, r, tr, f_cmd, sig, sig_names, rigp, wall) -> RunResult:
+        """The run's columns and metrics, as :func:`simulate_run` computes them."""
+        sc, j = self.members[r]
+        cfg = sc.controllers[j]
+        n = sc.n_control_steps
+        f_cmd[n] = f_cmd[n - 1] if n else 0.0
+        if sig_names and n:
+            sig[n] = sig[n - 1]
+        z_s, z_u, z_r = tr[:, 1], tr[:, 2], tr[:, 3]
+        ts = {"t": tr[:, 0].copy(), "z_r": z_r.copy(), "z_s": z_s.copy(), "z_u": z_u.copy(),
+              "body_acc": tr[:, 4].copy(), "susp_defl": z_s - z_u, "tyre_defl": z_u - z_r,
+              "tyre_force": np.maximum(0.0, rigp.k_t * (rigp.tyre_rest - tr[:, 6])),
+              "f_act": tr[:, 5].copy(), "f_cmd": np.asarray(f_cmd, dtype=float)}
+        for i, s in enumerate(sig_names):
+            ts[s] = sig[:, i].copy()
+        name = cfg.name or cfg.kind
+        bad = [c for c in TRACE_COLUMNS if not np.all(np.isfinite(ts[c]))]
+        if bad:
+            t_bad = ts["t"][np.argmax(~np.isfinite(ts[bad[0]]))]
+            raise SimulationError(f"scenario {sc.name!r}, run {name!r}: non-finite {bad} from t = {t_bad:.4f} s")
+        dt = sc.sim.control_timestep
+        met = _metrics.compute_metrics(ts, static_tyre_load=rigp.static_tyre_load, dt=dt)
+        if CONTROLLERS[cfg.kind].needs_actuator:
+            met.update(_metrics.force_tracking_metrics(ts, dt))
+        return RunResult(name=name, controller=cfg.kind, timeseries=ts, metrics=met, rig=rigp.as_dict(),
+                         wall_time=wall, model=self.parts[r][0])
+
+
+def _piston_mass(model) -> float:
+    """The road piston's moving mass [kg] in the rig's own model (``RigPhysics.road_drive``)."""
+    from .rig import RigPhysics
+    return RigPhysics.from_mj_model(model).road_drive()[1]
