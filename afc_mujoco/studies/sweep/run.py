@@ -83,8 +83,43 @@ def run_case(task: CaseTask) -> CaseResult:
 
 
 def run_cases(tasks: list[CaseTask]) -> list[CaseResult]:
-    """Worker: several cases in one task (fewer round trips through a scheduler)."""
-    return [run_case(t) for t in tasks]
+    """Worker: several cases in one task (fewer round trips through a scheduler),
+    their runs stepped together by :func:`~afc_mujoco.batch.simulate_batch`
+    where they share a model structure (the same metrics as one by one)."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    if len(tasks) < 2:
+        return [run_case(t) for t in tasks]
+    from ...batch import simulate_batch
+    from ...simulation import SimulationError
+    worker = f"{platform.node()}:{os.getpid()}"
+    with _SIM_LOCK:
+        t0, c0 = time.perf_counter(), time.process_time()
+        done, parsed = {}, []
+        for t in tasks:
+            try:
+                parsed.append((t, parse_scenario(t.raw, source=t.source, base_dir=Path(t.base_dir))))
+            except ScenarioError as exc:
+                done[t.index] = CaseResult(t.index, t.seed, [], one_line(exc), 0.0, worker)
+        try:
+            results = simulate_batch([sc for _, sc in parsed], keep_going=True)
+        except Exception:  # anything but a diverged run: case by case, each failure recorded
+            results = None
+    if results is None:
+        return [run_case(t) for t in tasks]
+    wall, cpu = (time.perf_counter() - t0) / len(tasks), (time.process_time() - c0) / len(tasks)
+    for (t, sc), res in zip(parsed, results):
+        runs = []
+        for cfg, name in zip(sc.controllers, sc.run_names()):
+            if name in res.runs:
+                m = res.runs[name].metrics
+                runs.append(RunRecord(name, cfg.kind, {k: None if v is None else float(v) for k, v in m.items()}))
+            else:
+                runs.append(RunRecord(name, cfg.kind, None, one_line(SimulationError(res.failed[name]["error"]))))
+        done[t.index] = CaseResult(t.index, sc.seed, runs, None, wall, worker, cpu)
+    for r in done.values():
+        if r.error is not None:
+            r.wall_time, r.cpu_time = wall, cpu
+    return [done[t.index] for t in tasks]
 
 
 def _chunks(cases: list[Case], ex) -> list[list[Case]]:
@@ -94,6 +129,28 @@ def _chunks(cases: list[Case], ex) -> list[list[Case]]:
     workers = max(1, int(getattr(ex, "workers", 1)))
     size = max(1, min(int(getattr(ex, "max_chunk", 1)), len(cases) // (8 * workers)))
     return [cases[i:i + size] for i in range(0, len(cases), size)]
+
+
+#: Cases one task may carry when its runs are stepped as one batch (``simulate_batch``).
+BATCH_CHUNK = 64
+
+
+def _batched(chunks: list[list[Case]], ex) -> list[list[Case]]:
+    """With the native callbacks, consecutive chunks merged into tasks of up to
+    :data:`BATCH_CHUNK` cases (a task's runs are stepped together), yet >= 4
+    tasks per worker; without them, the chunks as they are."""
+    from ... import native
+    if not native.enabled():
+        return chunks
+    workers = max(1, int(getattr(ex, "workers", 1)))
+    target = min(BATCH_CHUNK, sum(map(len, chunks)) // (4 * workers))
+    out: list[list[Case]] = []
+    for chunk in chunks:
+        if out and len(out[-1]) + len(chunk) <= target:
+            out[-1] = out[-1] + chunk
+        else:
+            out.append(list(chunk))
+    return out
 
 
 @dataclass
@@ -142,7 +199,7 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
                 record(r)
 
     try:
-        for chunk in _chunks(todo, ex):
+        for chunk in _batched(_chunks(todo, ex), ex):
             while len(pending) >= window:
                 collect()
             tasks = [CaseTask(c.index, c.seed, c.raw, f"{sweep.source} case {c.index}", base_dir) for c in chunk]
