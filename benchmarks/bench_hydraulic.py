@@ -7,7 +7,7 @@ In one run, on this machine:
   * project -- ``simulate()`` of a PID-AFC run with the hydraulic strut:
                dm_control loop at 1 kHz, the strut's ODEs integrated by RK4 at
                every stage through the MuJoCo callbacks, force loop, trace;
-and prints the ratio (target: <= 3x).
+and prints the ratio (target: <= 2.5x; the stage callbacks are native unless AFC_MUJOCO_NATIVE=0).
 
     python benchmarks/bench_hydraulic.py [--repeat 3]
 """
@@ -55,7 +55,7 @@ def main():
     print(f"{'':26} {'wall [s]':>9} {'us/step':>8}")
     print(f"{'bare mujoco.rollout':26} {t_bare:9.4f} {t_bare / n * 1e6:8.2f}")
     print(f"{'afc-mujoco simulate()':26} {t_proj:9.4f} {t_proj / n * 1e6:8.2f}")
-    print(f"\nratio simulate / bare = {t_proj / t_bare:.2f}   (target <= 3)")
+    print(f"\nratio simulate / bare = {t_proj / t_bare:.2f}   (target <= 2.5)")
 
 
 if __name__ == "__main__":

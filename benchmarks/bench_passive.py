@@ -6,7 +6,7 @@ Measures in one run, on this machine:
   * project -- ``simulate()`` of the scenario (dm_control task loop, road
                prescribed every RK4 stage, trace, metrics);
   * + recording -- writing ``recording.rrd`` of that result.
-and prints the ratios.  Targets (issue "Rig"): project + recording <= 2x bare;
+and prints the ratios.  Targets: project + recording <= 2x bare (native stage callbacks unless AFC_MUJOCO_NATIVE=0);
 recording <= 20 % of the simulation's wall time.
 
     python benchmarks/bench_passive.py [--repeat 5] [--duration 10]
