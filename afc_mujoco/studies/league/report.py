@@ -236,8 +236,8 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
         vals = [st[f"{k}_passive_mean"] or 0.0 for st in order]
         colors = [f"C{j}" if st.get("rank") else "0.75" for st in order]
         ax.barh(y + (j - (len(red) - 1) / 2) * h, vals, h, color=colors, label=k)
-    ax.set_yticks(y, [f"{st.get('rank', '–')}. {st['scheme']}" + ("" if st["feasible"] else " (infeasible)")
-                      for st in order])
+    ax.set_yticks(y, [(f"{st['rank']}. " if st.get("rank") else "") + st["scheme"]
+                      + ("" if st["feasible"] else " (infeasible)") for st in order])
     ax.invert_yaxis()
     ax.axvline(res.league.spec.claim.vs_passive, color="k", ls="--", lw=1, label="claim vs passive")
     ax.set_xlabel("mean reduction vs passive over the test roads [%]")
@@ -248,7 +248,8 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
         grid = np.array([[np.nan if deg[st["scheme"]][p] is None else deg[st["scheme"]][p] for p in plants]
                          for st in order])
         ax2 = axes[0, 1]
-        lim = max(1.0, float(np.nanmax(np.abs(grid))) if np.isfinite(grid).any() else 1.0)
+        # Colours saturate at +-100 % so an outlier (a loop near instability) leaves the rest readable.
+        lim = min(100.0, max(1.0, float(np.nanmax(np.abs(grid))) if np.isfinite(grid).any() else 1.0))
         im = ax2.imshow(grid, cmap="RdYlGn_r", vmin=-lim, vmax=lim, aspect="auto")
         for i in range(grid.shape[0]):
             for j in range(grid.shape[1]):
