@@ -26,7 +26,7 @@ from collections import defaultdict
 import mujoco
 import numpy as np
 
-from . import actuation, assets, native
+from . import actuation, assets, native, vectorised
 from . import metrics as _metrics
 from .build import run_parts
 from .controllers import CONTROLLERS
@@ -139,7 +139,10 @@ _OPTIONS = ("timestep", "integrator", "gravity", "disableflags", "enableflags", 
 class _Batch:
     """N runs of one structure in one MjModel."""
 
-    def __init__(self, members):
+    def __init__(self, members, vectorise: bool = True):
+        """members: (scenario, run index) pairs of one structure; vectorise: the controllers and force
+        loops of :mod:`afc_mujoco.vectorised` where they exist (False: every rig its scalar controller)."""
+        self.vectorise = vectorise
         keys = {batch_key(sc, j) for sc, j in members}
         if len(keys) != 1 or None in keys:
             raise BatchError(f"runs of different structure (MJCF, timestep, integrator, control period, duration, "
@@ -212,14 +215,18 @@ class _Batch:
             views.append(v)
         ctrls = [p[2] for p in parts]
         loops = [p[3] for p in parts]
+        groups, scalar = vectorised.plan(ctrls, loops, self.vectorise)
         sig_names = [tuple(c.signal_names) + (("valve_cmd",) if lp is not None else ()) for c, lp in zip(ctrls, loops)]
         sigs = [np.zeros((n + 1, len(s))) for s in sig_names]
+        gsigs = [np.zeros((n + 1,) + grp.signals.shape) for grp in groups]
         f_cmd = np.zeros((nr, n + 1))
         cmd = np.zeros(nr)
-        for c, lp in zip(ctrls, loops):
-            c.reset()
-            if lp is not None:
-                lp.reset()
+        for grp in groups:
+            grp.reset()
+        for r in scalar:
+            ctrls[r].reset()
+            if loops[r] is not None:
+                loops[r].reset()
         binding.install()
         try:
             mujoco.mj_forward(m, d)
@@ -228,7 +235,12 @@ class _Batch:
             no_warn = bytes(d.warning.number.nbytes)
             seen = d.ctrl.tobytes()
             for k in range(n):
-                for r in range(nr):
+                for grp, gs in zip(groups, gsigs):
+                    f, u = grp.step(obs_all)
+                    f_cmd[grp.rows, k] = f
+                    cmd[grp.rows] = u
+                    gs[k] = grp.signals
+                for r in scalar:
                     ob, c, lp = views[r], ctrls[r], loops[r]
                     f = c(ob)
                     f_cmd[r, k] = f
@@ -264,6 +276,9 @@ class _Batch:
                 self._observe(obs_all, sens, g)
         finally:
             binding.restore()
+        for grp, gs in zip(groups, gsigs):
+            for pos, r in enumerate(grp.idx):
+                sigs[r] = gs[:, pos]
         wall = (time.perf_counter() - t_start) / nr
         out = []
         for r in range(nr):
