@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from afc_mujoco import native
+from afc_mujoco import native, vectorised
 from afc_mujoco.batch import BatchError, _Batch, batch_key, simulate_batch
+from afc_mujoco.build import run_parts
+from afc_mujoco.controllers.pid import PID
 from afc_mujoco.simulation import simulate
 
 pytestmark = pytest.mark.skipif(native.load() is None, reason="numba not available")
@@ -15,34 +18,126 @@ pytestmark = pytest.mark.skipif(native.load() is None, reason="numba not availab
 KINDS = ["passive", "pid", "skyhook", "afc", "pid_afc", "skyhook_afc", "lqr"]
 
 
+def _gains(kind, i):
+    """Parameters of ``kind`` that differ from case to case."""
+    pid = {"kp": 35.0 + 10.0 * i, "kd": 360.0 - 40.0 * i}
+    afc = {"estimator": {"mass_ratio": 0.8 + 0.1 * i}}
+    return {"passive": {}, "pid": pid, "skyhook": {"b_sky": 2500.0 + 300.0 * i}, "afc": {"afc": afc},
+            "pid_afc": {"pid": pid, "afc": afc}, "skyhook_afc": {"pid": pid, "afc": afc,
+                                                                 "skyhook": {"b_sky": 1500.0 + 200.0 * i}},
+            "lqr": {"acc_scale": 1.0 + 0.5 * i}}[kind]
+
+
+def _extra(actuator, i=0):
+    if actuator != "hydraulic":
+        return {}
+    return dict(sim={"timestep": 0.0005}, actuator={"kind": "hydraulic"},
+                force_loop={"kp": 0.684 + 0.1 * i, "ki": 84.0 - 10.0 * i, "compensation": "flow"})
+
+
 def _cases(make_scenario, actuator, n=3):
-    extra = {}
-    if actuator == "hydraulic":
-        extra = dict(sim={"timestep": 0.0005}, actuator={"kind": "hydraulic"},
-                     force_loop={"kp": 0.684, "ki": 84.0, "compensation": "flow"})
     return [make_scenario(name=f"c{i}", duration=1.0, road={"kind": "sine", "amplitude": 0.01 + 0.01 * i,
                                                              "frequency": 1.5},
-                          rig={"k_s": 16000.0 + 500.0 * i}, controllers=[{"kind": k} for k in KINDS], **extra)
+                          rig={"k_s": 16000.0 + 500.0 * i},
+                          controllers=[{"kind": k, **_gains(k, i)} for k in KINDS], **_extra(actuator, i))
             for i in range(n)]
 
 
+def _same(w, v):
+    return (w is None and v is None) or (isinstance(v, float) and math.isnan(v) and math.isnan(w)) or \
+        math.isclose(w, v, rel_tol=1e-9, abs_tol=1e-15)
+
+
 def _close(a, b):
+    """Result a equals result b to 1e-9 relative on every metric and timeseries column."""
+    assert set(a.runs) == set(b.runs)
     for name, run in b.runs.items():
         for key, v in run.metrics.items():
             w = a.runs[name].metrics[key]
-            if v is None or (isinstance(v, float) and math.isnan(v)):
-                assert w is None or math.isnan(w), (name, key)
-            else:
-                assert math.isclose(w, v, rel_tol=1e-9, abs_tol=1e-15), (name, key, w, v)
+            assert _same(w, v), (name, key, w, v)
+        ts = a.runs[name].timeseries
+        assert set(ts) == set(run.timeseries), name
+        for col, v in run.timeseries.items():
+            np.testing.assert_allclose(ts[col], v, rtol=1e-9, atol=1e-12 * max(1.0, float(np.max(np.abs(v)))),
+                                       err_msg=f"{name}.{col}")
+
+
+def _plan(cases):
+    parts = [run_parts(sc, sc.controllers[j]) for sc in cases for j in range(len(sc.controllers))]
+    return vectorised.plan([p[2] for p in parts], [p[3] for p in parts])
 
 
 @pytest.mark.parametrize("actuator", ["ideal", "hydraulic"])
 def test_every_batched_run_equals_its_single_run(make_scenario, actuator):
     cases = _cases(make_scenario, actuator)
+    groups, scalar = _plan(cases)
+    assert not scalar and {type(g.ctrl).__name__ for g in groups} >= {"VecPIDAFC", "VecLQR", "VecSkyhookAFC"}
     batched = simulate_batch(cases)
     for b, sc in zip(batched, cases):
         _close(b, simulate(sc))
         assert set(b.runs) == set(sc.run_names())
+
+
+OPTIONS = [  # every option of the vectorised kinds, one case each, mixed in one batch
+    {"kind": "pid", "gain_unit": 0.01, "kp": 0.35, "ki": 0.019, "kd": 3.6, "force_limit": 300.0},
+    {"kind": "pid", "setpoint": 0.002, "setpoint_steps": [[0.3, 0.01], [0.6, -0.005]], "tau_d": 0.01},
+    {"kind": "pid_afc", "pid": {"setpoint_steps": [[0.25, 0.01]]},
+     "afc": {"force_limit": 800.0, "q_filter_tau": 0.003, "h_gain": 0.9}},
+    {"kind": "pid_afc", "afc": {"estimator": {"method": "ilc", "mass_ratio": 0.5, "iteration": 0.2}}},
+    {"kind": "pid_afc", "afc": {"estimator": {"method": "ilc", "mass_ratio": 0.6, "iteration": 0.3}}},
+    {"kind": "pid_afc", "afc": {"q_washout_tau": 0.5, "position_gain": 2000.0, "bias_tau": 0.3}},
+    {"kind": "pid_afc", "afc": {"q_limit_g": 0.05}},        # the monitor trips early
+    {"kind": "skyhook_afc", "afc": {"monitor": False, "estimator": {"mass": 150.0}}},
+    {"kind": "afc", "afc": {"error_limit": 0.001}},
+    {"kind": "skyhook", "tau_leak": 0.5},
+    {"kind": "lqr", "force_scale": 1000.0, "travel_scale": 0.02},
+]
+
+
+@pytest.mark.parametrize("actuator", ["ideal", "hydraulic"])
+def test_every_option_of_the_vectorised_kinds(make_scenario, actuator):
+    ctrls = [dict(c, name=f"o{i}") for i, c in enumerate(OPTIONS)]
+    sc = make_scenario(name="opts", duration=1.0, road={"kind": "bump", "height": 0.03, "start": 0.2},
+                       rig={"k_s": 17000.0}, controllers=ctrls, **_extra(actuator))
+    other = make_scenario(name="opts2", duration=1.0, road={"kind": "sine", "amplitude": 0.02, "frequency": 2.0},
+                          controllers=ctrls, **_extra(actuator, 1))
+    assert not _plan([sc, other])[1]
+    out = simulate_batch([sc, other])
+    tripped = out[0].runs["o6"].timeseries["afc_gain"]
+    assert tripped[-1] < 1.0  # the trip is exercised
+    for b, s in zip(out, [sc, other]):
+        _close(b, simulate(s))
+
+
+def test_kinds_without_a_vectorised_version_keep_their_scalar_controller(make_scenario):
+    ctrls = [{"kind": "pid_afc"}, {"kind": "af_afc"}, {"kind": "force_reference"}]
+    cases = [make_scenario(name=f"s{i}", duration=0.5, road={"kind": "sine", "amplitude": 0.01 * (i + 1)},
+                           controllers=ctrls) for i in range(2)]
+    groups, scalar = _plan(cases)
+    assert len(scalar) == 4 and [type(g.ctrl).__name__ for g in groups] == ["VecPIDAFC"]
+    for b, sc in zip(simulate_batch(cases), cases):
+        _close(b, simulate(sc))
+    # the whole batch on its scalar controllers gives the same numbers
+    members = [(sc, j) for sc in cases for j in range(len(ctrls))]
+    for (sc, j), a, b in zip(members, _Batch(members).run(), _Batch(members, vectorise=False).run()):
+        for col, v in b.timeseries.items():
+            assert np.array_equal(a.timeseries[col], v), (sc.name, j, col)
+
+
+def test_an_unreproduced_controller_class_or_loop_falls_back(make_scenario):
+    sc = make_scenario(name="sub", duration=0.5, road={"kind": "sine"}, sim={"timestep": 0.0005},
+                       actuator={"kind": "hydraulic"}, controllers=[{"kind": "pid"}, {"kind": "pid", "name": "pid2"}])
+    parts = [run_parts(sc, sc.controllers[j]) for j in range(2)]
+    ctrls, loops = [p[2] for p in parts], [p[3] for p in parts]
+
+    class Tuned(PID):  # same kind, another behaviour: never taken for the vectorised PID
+        pass
+
+    ctrls[1].__class__ = Tuned
+    groups, scalar = vectorised.plan(ctrls, loops)
+    assert scalar == [1] and len(groups) == 1
+    loops[0].__class__ = type("OtherLoop", (type(loops[0]),), {})
+    assert vectorised.plan(ctrls, loops)[1] == [0, 1]
 
 
 def test_structures_are_split_and_unbatchable_runs_go_single(make_scenario):
