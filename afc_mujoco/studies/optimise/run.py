@@ -22,7 +22,7 @@ from ..common import one_line
 from ..executors import make_executor
 from .config import ChoiceConfig, EvalJob, LoadedStudy, match_run
 
-__all__ = ["evaluate", "non_dominated", "choose", "chosen_scenario", "OptimiseResult", "run_optimise", "verify"]
+__all__ = ["evaluate", "evaluate_many", "non_dominated", "choose", "chosen_scenario", "OptimiseResult", "run_optimise", "verify"]
 
 
 def evaluate(job: EvalJob) -> dict:
@@ -31,18 +31,55 @@ def evaluate(job: EvalJob) -> dict:
     from ...simulation import SimulationError, simulate_run
     t0 = time.perf_counter()
     try:
-        sc = parse_scenario(apply_overrides(job.raw, job.overrides, source=job.source), source=job.source,
-                            base_dir=Path(job.base_dir))
-        m = simulate_run(sc, 0).metrics
+        m = simulate_run(_parse(job), 0).metrics
     except (SimulationError, ScenarioError, ArithmeticError, ValueError) as exc:
-        return {"status": "failed", "metrics": None, "message": one_line(exc)[:500],
-                "wall_time": time.perf_counter() - t0}
+        return _failed(exc, time.perf_counter() - t0)
+    return _outcome(m, job, time.perf_counter() - t0)
+
+
+def evaluate_many(jobs: list[EvalJob]) -> list[dict]:
+    """:func:`evaluate` of several points, their runs stepped together by
+    :func:`~afc_mujoco.batch.simulate_batch` where they share a model structure
+    (each point's metrics those of its single run, bit for bit)."""
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    if len(jobs) < 2:
+        return [evaluate(j) for j in jobs]
+    from ...batch import simulate_batch
+    from ...simulation import SimulationError
+    t0 = time.perf_counter()
+    out, parsed = {}, []
+    for i, job in enumerate(jobs):
+        try:
+            parsed.append((i, _parse(job)))
+        except (ScenarioError, ArithmeticError, ValueError) as exc:
+            out[i] = _failed(exc, 0.0)
+    try:
+        results = simulate_batch([sc for _, sc in parsed], keep_going=True)
+    except Exception:  # anything but a diverged run: point by point, as evaluate reports it
+        return [evaluate(j) for j in jobs]
+    wall = (time.perf_counter() - t0) / len(jobs)
+    for (i, sc), res in zip(parsed, results):
+        name = sc.run_names()[0]
+        out[i] = _outcome(res.runs[name].metrics, jobs[i], wall) if name in res.runs else \
+            _failed(SimulationError(res.failed[name]["error"]), wall)
+    return [out[i] for i in range(len(jobs))]
+
+
+def _parse(job: EvalJob):
+    return parse_scenario(apply_overrides(job.raw, job.overrides, source=job.source), source=job.source,
+                          base_dir=Path(job.base_dir))
+
+
+def _failed(exc: BaseException, wall: float) -> dict:
+    return {"status": "failed", "metrics": None, "message": one_line(exc)[:500], "wall_time": wall}
+
+
+def _outcome(m: dict, job: EvalJob, wall: float) -> dict:
     metrics = {k: float(m[k]) for k in METRIC_KEYS}
     bad = [k for k in job.objectives if not math.isfinite(metrics[k])]
     if bad:
-        return {"status": "failed", "metrics": metrics, "message": f"non-finite objective(s) {bad}",
-                "wall_time": time.perf_counter() - t0}
-    return {"status": "ok", "metrics": metrics, "message": "", "wall_time": time.perf_counter() - t0}
+        return {"status": "failed", "metrics": metrics, "message": f"non-finite objective(s) {bad}", "wall_time": wall}
+    return {"status": "ok", "metrics": metrics, "message": "", "wall_time": wall}
 
 
 def non_dominated(F: np.ndarray) -> np.ndarray:
@@ -151,9 +188,12 @@ def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] =
             X = np.asarray(X, dtype=float)
             keys = [tuple(float(v) for v in x) for x in X]
             todo = [k for k in dict.fromkeys(keys) if k not in cache]
-            futures = [ex.submit(evaluate, st.job(k)) for k in todo]
-            for k, f in zip(todo, futures):
-                cache[k] = f.result()
+            # one batch per worker: the generation's points share the tuned run's structure
+            n_chunks = max(1, min(workers, len(todo)))
+            chunks = [todo[c::n_chunks] for c in range(n_chunks)]
+            futures = [ex.submit(evaluate_many, [st.job(k) for k in chunk]) for chunk in chunks if chunk]
+            for chunk, f in zip(chunks, futures):
+                cache.update(zip(chunk, f.result()))
             F = np.empty((len(keys), len(spec.objectives)))
             for j, k in enumerate(keys):
                 r = cache[k]
