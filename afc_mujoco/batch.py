@@ -55,14 +55,28 @@ def batch_key(sc, index: int = 0):
     strut = CONTROLLERS[cfg.kind].needs_actuator
     kind = sc.actuator.kind if strut else "none"
     if kind not in actuation.NATIVE:
-        model = actuation.make_adapter(kind, **sc.actuator.adapter_args()).model
-        if model.name not in ("hydraulic", "pneumatic"):
+        kind = _model_structure(kind, sc.actuator)
+        if kind is None:
             return None
-        kind = (kind, model.n_states)
     elif kind == "ideal":
         kind = ("ideal", sc.actuator.adapter_args().get("tau", 0.0) > 0.0)
     return (str(assets.resolve_mjcf(sc.rig.mjcf, sc.base_dir)), sc.sim.timestep, sc.sim.integrator,
             sc.sim.n_sub_steps, sc.n_control_steps, kind)
+
+
+_STRUCTURES: dict = {}
+
+
+def _model_structure(kind: str, actuator):
+    """(kind, number of states) of a dynamic actuator with a native kernel, None without one;
+    remembered per configuration (building a model runs its stability analysis: ~15 ms)."""
+    key = (kind, actuator.model_dump_json())
+    if key not in _STRUCTURES:
+        if len(_STRUCTURES) > 1024:
+            _STRUCTURES.clear()
+        model = actuation.make_adapter(kind, **actuator.adapter_args()).model
+        _STRUCTURES[key] = (kind, model.n_states) if model.name in ("hydraulic", "pneumatic") else None
+    return _STRUCTURES[key]
 
 
 def simulate_batch(scenarios, max_batch: int = 256, keep_going: bool = False) -> list[Result]:
