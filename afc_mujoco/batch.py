@@ -6,10 +6,12 @@ N rigs of one MjModel (each rig's spec compiled at its own equilibrium, then
 attached under a prefix ``r<i>/``).  One ``mj_step`` advances them all; the
 native stage callbacks (``afc_mujoco.native``) drive every road piston and
 integrate every strut; the per-step work (anchoring, projection, trace,
-observations) is one numpy operation over the N rigs; each run keeps its own
-controller and force loop, called on its own observation view.  The rigs share
-no degree of freedom, constraint or contact, so each one's numbers are those
-of its single run (tests/test_batch.py holds them to 1e-9 relative).
+observations) is one numpy operation over the N rigs; so are the controllers
+and force loops that :mod:`afc_mujoco.vectorised` reproduces (the rigs of one
+kind stepped by one vectorised controller), while any other controller runs as
+its scalar self on its own observation view.  The rigs share no degree of
+freedom, constraint or contact, so each one's numbers are those of its single
+run (tests/test_batch.py holds them to 1e-9 relative; they agree to the bit).
 
 Runs that cannot be batched take the single path (:func:`simulate_run`): a
 sensor model, faults, a physics-rate trace, a model without a native kernel,
@@ -20,6 +22,7 @@ reported exactly as a single run reports it.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections import defaultdict
 
@@ -32,8 +35,8 @@ from .build import run_parts
 from .controllers import CONTROLLERS
 from .rig import RigParams
 from .rig import model as _rig_model
-from .rig.contract import (ACCELEROMETERS, BODY_Z, OBSERVATION_KEYS, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT, TRACE_COLUMNS,
-                           TYRE, WHEEL_Z)
+from .rig.contract import (ACCELEROMETERS, BODY_Z, OBSERVATION_KEYS, PISTON, ROAD_DRIVE, ROAD_Z, SENSORS, STRUT,
+                           TRACE_COLUMNS, TYRE, WHEEL_Z)
 from .scenario import make_scenario_road
 from .sensors import needs_model
 from .simulation import Result, RunResult, SimulationError, simulate_run
@@ -64,19 +67,25 @@ def batch_key(sc, index: int = 0):
             sc.sim.n_sub_steps, sc.n_control_steps, kind)
 
 
-_STRUCTURES: dict = {}
+_ADAPTERS: dict = {}
+
+
+def _fresh_adapter(kind: str, **args):
+    """``actuation.make_adapter``, each configuration built once: building a dynamic model runs its
+    stability analysis (~15 ms); a run gets a shallow copy of the unused adapter (the model, whose
+    constants never change after its construction, is shared)."""
+    key = (kind, repr(sorted(args.items())))
+    if key not in _ADAPTERS:
+        if len(_ADAPTERS) > 256:
+            _ADAPTERS.clear()
+        _ADAPTERS[key] = actuation.make_adapter(kind, **args)
+    return copy.copy(_ADAPTERS[key])
 
 
 def _model_structure(kind: str, actuator):
-    """(kind, number of states) of a dynamic actuator with a native kernel, None without one;
-    remembered per configuration (building a model runs its stability analysis: ~15 ms)."""
-    key = (kind, actuator.model_dump_json())
-    if key not in _STRUCTURES:
-        if len(_STRUCTURES) > 1024:
-            _STRUCTURES.clear()
-        model = actuation.make_adapter(kind, **actuator.adapter_args()).model
-        _STRUCTURES[key] = (kind, model.n_states) if model.name in ("hydraulic", "pneumatic") else None
-    return _STRUCTURES[key]
+    """(kind, number of states) of a dynamic actuator with a native kernel, None without one."""
+    model = _fresh_adapter(kind, **actuator.adapter_args()).model
+    return (kind, model.n_states) if model.name in ("hydraulic", "pneumatic") else None
 
 
 def simulate_batch(scenarios, max_batch: int = 256, keep_going: bool = False) -> list[Result]:
@@ -162,7 +171,7 @@ class _Batch:
             raise BatchError(f"runs of different structure (MJCF, timestep, integrator, control period, duration, "
                              f"actuator kind) cannot share one model: {sorted(map(str, keys))}")
         self.members = members
-        parts = [run_parts(sc, sc.controllers[j]) for sc, j in members]
+        parts = [run_parts(sc, sc.controllers[j], make_adapter=_fresh_adapter) for sc, j in members]
         self.parts = parts
         parent = mujoco.MjSpec()
         for i, ((sc, j), (_, adapter, _, _)) in enumerate(zip(members, parts)):
@@ -377,6 +386,10 @@ class _Batch:
 
 
 def _piston_mass(model) -> float:
-    """The road piston's moving mass [kg] in the rig's own model (``RigPhysics.road_drive``)."""
-    from .rig import RigPhysics
-    return RigPhysics.from_mj_model(model).road_drive()[1]
+    """The road piston's moving mass [kg] in the rig's own model, as ``RigPhysics.road_drive`` reads it
+    (on the bare MjModel: wrapping each rig in a dm_control Physics costs ~6 ms)."""
+    from .rig import RigError
+    dof = int(model.jnt_dofadr[model.joint(ROAD_Z).id])
+    if model.actuator_gear[model.actuator(ROAD_DRIVE).id, 0] != 1.0 or model.dof_damping[dof] != 0.0:
+        raise RigError("road_drive must have gear 1 and road_z no damping")
+    return float(model.body_subtreemass[model.body(PISTON).id] + model.dof_armature[dof])

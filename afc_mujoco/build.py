@@ -90,13 +90,13 @@ def check_controllers(sc) -> list[str]:
     return errors
 
 
-def run_parts(sc, ctrl_cfg, force_loop=None):
+def run_parts(sc, ctrl_cfg, force_loop=None, make_adapter=actuation.make_adapter):
     """(model, adapter, controller, force loop or None) of one run.
 
-    force_loop: optional factory ``model -> loop`` replacing the scenario's."""
+    force_loop: optional factory ``model -> loop`` replacing the scenario's; make_adapter: the adapter's."""
     cls = CONTROLLERS[ctrl_cfg.kind]
     if cls.needs_actuator:
-        adapter = actuation.make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
+        adapter = make_adapter(sc.actuator.kind, **sc.actuator.adapter_args())
     else:
         adapter = actuation.NoStrut()
     model = plant_model(sc, adapter, _structure(sc, cls.needs_actuator))
