@@ -11,12 +11,15 @@ each and ``ratio batched / single = X`` (target >= 8; aim >= 300 k rig-steps/s).
 from __future__ import annotations
 
 import argparse
+import cProfile
 import os
+import pstats
 import time
 
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 from afc_mujoco import native  # noqa: E402
+from afc_mujoco import batch as _batch  # noqa: E402
 from afc_mujoco.batch import simulate_batch  # noqa: E402
 from afc_mujoco.scenario import parse_scenario  # noqa: E402
 from afc_mujoco.simulation import simulate_run  # noqa: E402
@@ -34,7 +37,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=64)
     ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--scalar", action="store_true", help="the batch with every rig's scalar controller")
     args = ap.parse_args()
+    if args.scalar:
+        init = _batch._Batch.__init__
+        _batch._Batch.__init__ = lambda self, members: init(self, members, vectorise=False)
     t0 = time.perf_counter()
     native.load()
     print(f"native callbacks: {'on' if native.enabled() else 'OFF'} (load {time.perf_counter() - t0:.2f} s)")
@@ -52,6 +59,30 @@ def main():
     print(f"{'single path, serial':24} {t_single:8.3f} s {steps / t_single / 1e3:9.1f} k rig-steps/s")
     print(f"{'simulate_batch':24} {t_batch:8.3f} s {steps / t_batch / 1e3:9.1f} k rig-steps/s")
     print(f"\nratio batched / single = {t_single / t_batch:.2f}   (target >= 8; aim >= 300 k rig-steps/s)")
+    breakdown(cases, t_batch)
+
+
+def breakdown(cases, t_batch):
+    """Where the batched time goes (one profiled batch, scaled to the unprofiled wall time)."""
+    prof = cProfile.Profile()
+    prof.runcall(simulate_batch, cases)
+    st = pstats.Stats(prof).stats
+
+    def cum(pred):
+        return sum(v[3] for k, v in st.items() if pred(k))
+
+    tot = lambda pred: sum(v[2] for k, v in st.items() if pred(k))  # noqa: E731
+    build = cum(lambda k: k[2] == "__init__" and k[0].endswith("batch.py"))
+    physics = tot(lambda k: k[0] == "~" and any(f in k[2] for f in ("mj_step", "mj_RungeKutta", "mj_forward",
+                                                                      "mj_checkAcc")))
+    ctrl = cum(lambda k: k[2] == "step" and "vectorised" in k[0])
+    run = cum(lambda k: k[2] == "run" and k[0].endswith("batch.py"))
+    scale = t_batch / max(cum(lambda k: k[2] == "simulate_batch"), 1e-9)
+    n_ctl = len(cases) and cases[0].n_control_steps
+    print(f"\nbatched time (profiled, scaled to {t_batch:.2f} s): build {build * scale:.2f} s, "
+          f"MuJoCo stepping {physics * scale:.2f} s, vectorised controllers + loops {ctrl * scale:.2f} s, "
+          f"the rest of the run (setup, bookkeeping, metrics) {(run - physics - ctrl) * scale:.2f} s; "
+          f"per control step {physics * scale / n_ctl * 1e6:.0f} us MuJoCo, {ctrl * scale / n_ctl * 1e6:.0f} us control")
 
 
 if __name__ == "__main__":
