@@ -63,7 +63,8 @@ def main():
 
 
 def breakdown(cases, t_batch):
-    """Where the batched time goes (one profiled batch, scaled to the unprofiled wall time)."""
+    """Where the batched time goes: one profiled batch; MuJoCo's calls (C: timed as they run), the
+    build and the vectorised control (Python: somewhat inflated by the profiler), the rest of t_batch."""
     prof = cProfile.Profile()
     prof.runcall(simulate_batch, cases)
     st = pstats.Stats(prof).stats
@@ -71,19 +72,16 @@ def breakdown(cases, t_batch):
     def cum(pred):
         return sum(v[3] for k, v in st.items() if pred(k))
 
-    tot = lambda pred: sum(v[2] for k, v in st.items() if pred(k))  # noqa: E731
     build = cum(lambda k: k[2] == "__init__" and k[0].endswith("batch.py"))
-    physics = tot(lambda k: k[0] == "~" and any(f in k[2] for f in ("mj_step", "mj_RungeKutta", "mj_forward",
+    physics = cum(lambda k: k[0] == "~" and any(f in k[2] for f in ("mj_step", "mj_RungeKutta", "mj_forward",
                                                                       "mj_checkAcc")))
     ctrl = cum(lambda k: k[2] == "step" and "vectorised" in k[0])
-    run = cum(lambda k: k[2] == "run" and k[0].endswith("batch.py"))
-    scale = t_batch / max(cum(lambda k: k[2] == "simulate_batch"), 1e-9)
-    n_ctl = len(cases) and cases[0].n_control_steps
-    print(f"\nbatched time (profiled, scaled to {t_batch:.2f} s): build {build * scale:.2f} s, "
-          f"MuJoCo stepping {physics * scale:.2f} s, vectorised controllers + loops {ctrl * scale:.2f} s, "
-          f"the rest of the run (setup, bookkeeping, metrics) {(run - physics - ctrl) * scale:.2f} s; "
-          f"per control step {physics * scale / n_ctl * 1e6:.0f} us MuJoCo, {ctrl * scale / n_ctl * 1e6:.0f} us control")
-
+    metrics = cum(lambda k: k[0].endswith("metrics.py") and k[2] in ("compute_metrics", "force_tracking_metrics"))
+    n_ctl, steps = cases[0].n_control_steps, len(cases) * cases[0].n_control_steps * cases[0].sim.n_sub_steps
+    print(f"\nbatched {t_batch:.2f} s: build {build:.2f} s, MuJoCo stepping {physics:.2f} s "
+          f"({physics / steps * 1e6:.2f} us a rig-step: at most {steps / physics / 1e3:.0f} k rig-steps/s), "
+          f"vectorised control {ctrl:.2f} s ({ctrl / n_ctl * 1e6:.0f} us a control step), metrics {metrics:.2f} s, "
+          f"the rest {max(0.0, t_batch - build - physics - ctrl - metrics):.2f} s")
 
 if __name__ == "__main__":
     main()
