@@ -4,9 +4,10 @@
 controller (and force loop) steps together, and the rigs that keep their
 scalar controller (a kind or an option this package does not reproduce).  A
 group's numbers are those of its scalar controllers bit for bit, the same
-operations in the same order element by element (tests/test_batch.py); the
-LQR's matrix-vector products are batched (equal to 1e-9 relative, not
-necessarily to the bit: BLAS may sum in another order).
+operations in the same order element by element (tests/test_batch.py).  The
+LQR's matrix-vector products are one stacked ``matmul``: on this numpy they
+sum as the scalar's ``M @ v`` does, to the bit; the tests hold them to 1e-9
+relative, as a BLAS that sums in another order would still be.
 """
 
 from __future__ import annotations
