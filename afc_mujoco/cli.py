@@ -138,6 +138,8 @@ def _cmd_tune_force(args) -> int:
 def _cmd_list(args) -> int:
     from . import assets, roads, rig, actuation
     from .controllers import CONTROLLERS
+    from .plugins import load_entry_points
+    load_entry_points()   # installed user controllers are listed too
     root = assets.scenarios_dir()
     print("Scenarios (afc-mujoco run <path>):")
     for p in assets.shipped_scenarios():

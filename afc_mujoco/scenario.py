@@ -171,17 +171,12 @@ _ROAD_MODELS = {k: _road_model(k, c) for k, c in roads.ROAD_KINDS.items()}
 RoadConfig = Annotated[Union[tuple(_ROAD_MODELS.values())], Field(discriminator="kind")]
 
 
-def _controller_model(kind: str, cls) -> type[BaseModel]:
-    return create_model(f"Controller_{kind}", __base__=cls.Params, __doc__=(cls.__doc__ or "").strip(),
-                        kind=(Literal[kind], ...),
-                        name=(Optional[str], Field(None, pattern=NAME_PATTERN, max_length=MAX_NAME,
-                                                   description="run name (default: the kind)")))
-
-
-_CONTROLLER_MODELS = {k: _controller_model(k, c) for k, c in CONTROLLERS.items()}
+from . import plugins  # noqa: E402  (needs NAME_PATTERN above)
+_CONTROLLER_MODELS = plugins.CONTROLLER_MODELS   # grows with the registry (plugins.sync)
+_CONTROLLER_MODELS.update({k: plugins._controller_model(k, c) for k, c in CONTROLLERS.items()})
 # The generated models are module attributes, so a Scenario pickles (to a worker).
 globals().update({m.__name__: m for m in (*_ROAD_MODELS.values(), *_CONTROLLER_MODELS.values())})
-ControllerConfig = Annotated[Union[tuple(_CONTROLLER_MODELS.values())], Field(discriminator="kind")]
+ControllerConfig = plugins.controller_union()
 
 
 class Scenario(_Strict):
@@ -201,6 +196,8 @@ class Scenario(_Strict):
     daq: DAQConfig = Field(DAQConfig(), description="A/D and D/A converters (default: ideal)")
     faults: list[FaultConfig] = Field(default_factory=list, description="faults scheduled by time")
     output: OutputConfig = OutputConfig()
+    plugins: list[str] = Field(default_factory=list, description="modules of user controllers, imported before "
+                               "validation: a module name, or a .py file relative to the scenario")
 
     _base_dir: Optional[Path] = PrivateAttr(None)
     _source: str = PrivateAttr("<scenario>")
@@ -280,13 +277,15 @@ class Scenario(_Strict):
 
 
 def scenario_schema() -> dict:
-    """The JSON schema of a scenario file."""
+    """The JSON schema of a scenario file (the user controllers imported so far included)."""
+    plugins.sync()
     return Scenario.model_json_schema()
 
 
 def scenario_hash(sc: Scenario) -> str:
     """sha256 of the validated scenario (canonical JSON)."""
-    blob = json.dumps(sc.model_dump(mode="json"), sort_keys=True).encode()
+    blob = json.dumps(sc.model_dump(mode="json", exclude={"plugins"} if not sc.plugins else None),
+                      sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()
 
 
@@ -354,6 +353,10 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     tables are read).  Raises :class:`ScenarioError`.
     """
     raw, notes = _renamed_keys(raw, source)
+    try:  # user controllers first: validation must know their kinds
+        plugins.prepare(raw, base_dir)
+    except ValueError as exc:
+        raise ScenarioError([f"{source}: plugins: {exc}"]) from None
     try:
         sc = Scenario.model_validate(raw)
     except ValidationError as exc:
