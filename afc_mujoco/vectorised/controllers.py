@@ -22,7 +22,7 @@ _T, _BODY_ACC, _WHEEL_ACC, _SUSP, _BODY_DISP, _ROAD, _F_ACT = (OBSERVATION_KEYS.
 
 def _saturate(f, limit):
     """``afc._saturate`` over N rigs: limit (N,) [N], +inf where the rig has none."""
-    return np.where(f > limit, limit, np.where(f < -limit, -limit, f))
+    return np.clip(f, -limit, limit)
 
 
 def _limits(ctrls) -> np.ndarray:

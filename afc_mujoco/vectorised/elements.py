@@ -5,7 +5,9 @@ Each class is built from the N scalar instances the single path would run
 their constants into arrays of shape (N,), and repeats their arithmetic
 operation for operation, so that every element equals its scalar twin bit for
 bit (numpy's +, -, *, / and sqrt round as Python's floats do; branches become
-``np.where`` over the same comparisons).  numpy only: no MuJoCo.
+``np.where`` over the same comparisons, and a clamp ``np.clip``, which like the
+scalar's comparisons passes a value inside the bounds, a NaN and a signed zero
+through untouched).  numpy only: no MuJoCo.
 """
 
 from __future__ import annotations
@@ -67,9 +69,9 @@ class VecPID:
             self.dy = self.alpha * self.dy + self.one_alpha * raw
         self.y_prev = y
         i = self.integral + e * self.dt
-        self.integral = np.where(i > self.cap, self.cap, np.where(i < self.neg_cap, self.neg_cap, i))
+        self.integral = np.clip(i, self.neg_cap, self.cap)
         f = self.kp * e + self.ki * self.integral - self.kd * self.dy
-        return np.where(f > self.limit, self.limit, np.where(f < self.neg_limit, self.neg_limit, f))
+        return np.clip(f, self.neg_limit, self.limit)
 
 
 class VecLeaky:
@@ -237,5 +239,5 @@ class VecForceLoop:
         hold = ((un >= 1.0) & (e > 0)) | ((un <= -1.0) & (e < 0))
         self.integral = np.where(hold, self.integral, self.integral + e * self.dt)
         un = self.kp * e + self.ki * self.integral + ff
-        un = np.where(un > 1.0, 1.0, np.where(un < -1.0, -1.0, un))
+        un = np.clip(un, -1.0, 1.0)
         return un * self.u_max
