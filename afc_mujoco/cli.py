@@ -20,12 +20,15 @@ from pathlib import Path
 
 __all__ = ["main"]
 
-SHORT_METRICS = (("body_acc_rms", "m/s²"), ("body_disp_rms", "m"), ("susp_defl_rms", "m"),
-                 ("tyre_defl_rms", "m"), ("dynamic_tyre_load_ratio", "-"), ("f_act_rms", "N"))
-
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="afc-mujoco", description=__doc__.split("\n")[0])
+    from . import __version__
+    p = argparse.ArgumentParser(
+        prog="afc-mujoco", description="Active Force Control of a quarter-car suspension rig in MuJoCo: "
+        "run scenarios, studies and frequency responses.",
+        epilog="A scenario is a shipped name (passive_step, seed/...), a path relative to the working "
+               "directory, or an absolute path; paths inside a scenario are relative to its file.")
+    p.add_argument("--version", action="version", version=f"afc-mujoco {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a scenario headless and write its outputs")
@@ -60,20 +63,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _resolve_scenario(name: str) -> Path:
-    from . import assets
-    return assets.resolve_named(name, "")
+    from .paths import find_scenario
+    return find_scenario(name)
 
 
 def _print_table(result) -> None:
-    names = list(result.runs)
-    w = max(12, *(len(n) for n in names))
-    head = f"{'run':<{w}} " + " ".join(f"{k:>24}" for k, _ in SHORT_METRICS)
-    units = f"{'':<{w}} " + " ".join(f"{'[' + u + ']':>24}" for _, u in SHORT_METRICS)
-    print(head)
-    print(units)
-    for n in names:
-        m = result.runs[n].metrics
-        print(f"{n:<{w}} " + " ".join(f"{m[k]:>24.6g}" for k, _ in SHORT_METRICS))
+    from .summary import summary_table
+    print(summary_table(result))
 
 
 def _cmd_run(args) -> int:
@@ -91,10 +87,12 @@ def _cmd_run(args) -> int:
     if result.runs:
         files = write_outputs(result, out, record=not args.no_record)
         _print_table(result)
-        if result.comparison is not None:
-            print()
-            print(result.comparison[0])
-        print(f"\nwrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work)")
+        tables = "comparison.md, comparison.csv, metrics.json" if result.comparison is not None else "metrics.json"
+        import shutil
+        import textwrap
+        print("\n" + textwrap.fill(f"wrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work); "
+                                   f"full tables: {tables}", width=shutil.get_terminal_size((100, 24)).columns,
+                                   break_long_words=False, break_on_hyphens=False))
     for failure in result.failed.values():
         print(f"error: {_one_line(failure['error'])}", file=sys.stderr)
     if result.failed:
@@ -136,32 +134,50 @@ def _cmd_tune_force(args) -> int:
 
 
 def _cmd_list(args) -> int:
+    import shutil
+    import textwrap
+    import tomllib
     from . import assets, roads, rig, actuation
     from .controllers import CONTROLLERS
     from .plugins import load_entry_points
     load_entry_points()   # installed user controllers are listed too
+    width = shutil.get_terminal_size((100, 24)).columns
+
+    def entry(name: str, text: str, pad: int = 16) -> None:
+        # One entry: the name, then its description wrapped to the terminal.
+        head = f"  {name:<{pad}} "
+        lines = textwrap.wrap(text, width=max(30, width - len(head)), break_long_words=False) or [""]
+        print(head + lines[0])
+        for line in lines[1:]:
+            print(" " * len(head) + line)
+
+    def first_line(obj) -> str:
+        doc = (obj.__doc__ or "").strip().splitlines()
+        return doc[0] if doc else ""
+
     root = assets.scenarios_dir()
-    print("Scenarios (afc-mujoco run <path>):")
+    print("Scenarios (afc-mujoco run <name or path>):")
     for p in assets.shipped_scenarios():
-        import tomllib
         with p.open("rb") as f:
             desc = tomllib.load(f).get("description", "")
-        print(f"  {p.relative_to(root)}  {desc}")
+        print(f"  {p.relative_to(root)}")
+        if desc:
+            print(textwrap.fill(desc, width=width, initial_indent="      ", subsequent_indent="      "))
     print("\nRoad kinds ([road] kind = ...):")
     for line in roads.describe().splitlines():
-        print(f"  {line}")
+        indent = "  " + line[:len(line) - len(line.lstrip())]
+        print(textwrap.fill(line.strip(), width=width, initial_indent=indent,
+                            subsequent_indent=indent + "    ", break_long_words=False))
     print("\nControllers ([[controllers]] kind = ...):")
     for k, c in CONTROLLERS.items():
-        doc = (c.__doc__ or "").strip().splitlines()
-        print(f"  {k:<14} {doc[0] if doc else ''}")
+        entry(k, first_line(c))
     print("\nActuators ([actuator] kind = ...):")
     for k, c in actuation.ADAPTERS.items():
-        doc = (c.__doc__ or "").strip().splitlines()
-        print(f"  {k:<14} {doc[0] if doc else ''}")
-    print("\nRig parameter sets ([rig] params = ...):")
+        entry(k, first_line(c))
+    print("\nRig parameter sets ([rig] param_set = ...):")
     for name in rig.param_sets():
         vals = rig.load_param_set(name)
-        print(f"  {name:<16} " + ", ".join(f"{k}={v:g}" for k, v in vals.items()))
+        entry(name, ", ".join(f"{k}={v:g}" for k, v in vals.items()))
     return 0
 
 
@@ -175,9 +191,13 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
+_interrupted = []
+
+
 def _interrupt(signum, frame):
     # Ctrl-C and SIGTERM unwind alike, so the staging folder is removed; a second
     # signal would interrupt that clean-up, so it is ignored from here on.
+    _interrupted.append(signum)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise KeyboardInterrupt
@@ -189,7 +209,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for s in previous:
             signal.signal(s, _interrupt)
-        return _main(argv)
+        try:
+            return _main(argv)
+        except Exception:
+            if _interrupted:    # an extension module turned the interrupt into its own error
+                raise KeyboardInterrupt from None
+            raise
     except KeyboardInterrupt:
         for s in previous:
             signal.signal(s, signal.SIG_IGN)

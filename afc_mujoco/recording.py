@@ -105,6 +105,7 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
         recordings with the same id.
     """
     path = Path(path)
+    _room_for(path.parent, sum(len(r.timeseries["t"]) for r in runs.values()))
     tmp = path.with_name(f".{path.name}.{secrets.token_hex(8)}.tmp")
     # Claimed with O_EXCL first: the sink then writes a file of ours, never through a planted link.
     os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
@@ -167,6 +168,16 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
 _FLUSH_TIMEOUT = 300.0
 #: Free space [bytes] below which the file system is taken as full after the recording.
 _MIN_FREE = 64 << 10
+
+
+def _room_for(folder: Path, rows: int) -> None:
+    """Refuse to start on a file system without room for the recording (1 MiB plus
+    256 bytes a row, over twice what a recording takes): the rerun sink, once its
+    writer has failed on a full disk, may never return from ``disconnect``."""
+    st = os.statvfs(folder)
+    need = (1 << 20) + 256 * rows
+    if st.f_bavail * st.f_frsize < need:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(folder / "recording.rrd"))
 
 
 def _sink_error(tmp: Path, exc: Exception) -> OSError:

@@ -55,7 +55,10 @@ class OutputError(OSError):
 
 
 def _fail(out: Path, msg: str) -> ScenarioError:
-    return ScenarioError([f"--out {out}: {msg}"])
+    shown = os.fspath(out)
+    if not shown.isprintable():     # a new line or a control character: shown escaped, on one line
+        shown = repr(shown)
+    return ScenarioError([f"--out {shown}: {msg}"])
 
 
 def _name_max(folder: Path) -> int:

@@ -317,7 +317,7 @@ def test_any_output_path_is_refused_in_one_line_or_written_whole(tmp_path, monke
     try:
         out = check_out_dir(raw)
     except ScenarioError as exc:
-        assert len(exc.messages) == 1 and "\n" not in exc.messages[0].replace(raw, "")
+        assert len(exc.messages) == 1 and "\n" not in exc.messages[0]
         assert exc.messages[0].startswith("--out ")
         return
     assert str(out).startswith(str(box) + os.sep) and out != box / "sub"

@@ -362,7 +362,7 @@ def load_sweep(path: str | Path, overrides: list[str] | None = None, check_cases
             parse_scenario(_case_raw(base, Case(0, 0, {k: first.values[k]}), spec.runs, src),
                            source=src, base_dir=base_dir)
         except ScenarioError as exc:
-            bad = [m for m in exc.messages if m.endswith(": unknown key") or "no entry" in m or "is not a table" in m]
+            bad = [m for m in exc.messages if ": unknown key" in m or "no entry" in m or "is not a table" in m]
             errors += [f"{src}: {_loc(('grid' if k in spec.grid else 'monte_carlo', k))}: "
                        f"not a key of {scen.name}: {m.split(': ', 1)[1]}" for m in bad]
     if errors:
