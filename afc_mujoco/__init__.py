@@ -11,7 +11,14 @@ The command line (``afc-mujoco run|validate|list|schema``) is a thin layer over
 these two functions.
 """
 
+import os as _os
+
 __version__ = "0.1.0"
+
+# Without a display dm_control's default (GLFW) prints an X11 error at import;
+# the simulation renders nothing, so a headless shell gets no GL at all.
+if not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
+    _os.environ.setdefault("MUJOCO_GL", "disable")
 
 __all__ = ["__version__", "load_scenario", "simulate", "ScenarioError", "SimulationError", "make_env", "load_run"]
 

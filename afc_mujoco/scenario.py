@@ -434,9 +434,11 @@ def make_scenario_road(sc: Scenario):
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Read, override and validate a scenario file.  Raises :class:`ScenarioError`."""
+    """Read, override and validate a scenario file (a path, or a shipped name: see
+    :mod:`afc_mujoco.paths`).  Raises :class:`ScenarioError`."""
     from .tomlio import read_toml
-    path = Path(path)
+    from .paths import find_scenario
+    path = find_scenario(path)   # as given, else shipped (afc_mujoco.paths)
     raw = read_toml(path)
     resolved: dict[str, str] = {}
     if overrides:

@@ -179,7 +179,7 @@ def train(scenario: str | Path, out: str | Path, *, run: str | None = None, over
 
 def _arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario whose FL run records the training data")
-    p.add_argument("--out", type=Path, required=True, help="weight file to write (JSON)")
+    p.add_argument("--out", type=Path, help="weight file to write (JSON) [runs/<scenario>_fnafc/fnafc_weights.json]")
     p.add_argument("--run", help="run to record (default: the scenario's only run)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key (repeatable)")
@@ -203,6 +203,8 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
 
 def cli_main(args) -> int:
     """Run the training from parsed arguments; prints a summary.  ScenarioError for bad input."""
+    if args.out is None:
+        args.out = Path("runs") / f"{Path(args.scenario).stem}_fnafc" / "fnafc_weights.json"
     argv = ["afc-mujoco", "train-fnafc", str(args.scenario), "--out", str(args.out)]
     for flag in ("run", "window", "min_acc", "stride", "epochs", "lr", "momentum", "seed"):
         v = getattr(args, flag)
