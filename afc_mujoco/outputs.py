@@ -7,8 +7,8 @@ and ``manifest.json``; the complete runs are written as usual.
 
 Files in the output folder (default ``runs/<scenario name>/``):
 
-``metrics.json``      per run: controller kind and metrics; reductions against
-                      passive / pid when present
+``metrics.json``      per run: controller kind and metrics; the unit of every
+                      metric (``units``); reductions against passive / pid
 ``timeseries.csv``    long format: a ``run`` column, then t, z_r, z_s, z_u,
                       body_acc, susp_defl, tyre_defl, tyre_force, f_act, f_cmd
                       and any controller signals (``.parquet`` as an option)
@@ -56,6 +56,9 @@ def manifest(result) -> dict:
         "runs": {k: {"controller": r.controller, "wall_time_s": round(r.wall_time, 4)}
                  for k, r in result.runs.items()},
         "validated_scenario": sc.model_dump(mode="json"),
+        # What the file and --set gave, without the defaults: reproduces the run
+        # under a later version whose defaults moved.
+        "scenario_as_set": sc.model_dump(mode="json", exclude_unset=True),
     }
     if failed:
         doc["runs"] = _in_scenario_order(sc, {**doc["runs"], **failed})
@@ -73,6 +76,7 @@ def metrics_document(result) -> dict:
     doc = {"scenario": result.scenario.name,
            "runs": {k: {"controller": r.controller, "metrics": r.metrics} for k, r in result.runs.items()},
            "reductions": {}}
+    doc["units"] = {k: _metrics.metric_unit(k) for r in result.runs.values() for k in r.metrics}
     failed = getattr(result, "failed", {})
     if failed:   # a diverged run: its kind and error where its metrics would be
         doc["runs"] = _in_scenario_order(result.scenario, {**doc["runs"], **failed})

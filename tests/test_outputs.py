@@ -51,6 +51,10 @@ def test_run_writes_every_output(run_dir):
     assert man["versions"]["mujoco"] == "4.0.1" and man["versions"]["dm-control"] == "1.0.52"
     assert man["versions"]["rerun-sdk"] == "0.41.0"
     assert man["seed"] == 3 and len(man["scenario_sha256"]) == 64
+    # Every metric has its unit; the scenario as written is kept beside the validated one.
+    assert set(doc["units"]) == set(doc["runs"]["passive"]["metrics"])
+    assert doc["units"]["body_acc_rms"] == "m/s^2" and doc["units"]["body_acc_wk_rms"] == "m/s^2"
+    assert man["scenario_as_set"]["seed"] == 3 and "sim" not in man["scenario_as_set"]
     with open(out / "timeseries.csv") as f:
         rows = list(csv.reader(f))
     assert rows[0] == ["run", "t", "z_r", "z_s", "z_u", "body_acc", "susp_defl", "tyre_defl", "tyre_force",
