@@ -44,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
 
     tune = sub.add_parser("tune-force", help="relay auto-tuning of the force loop (writes a [force_loop] fragment)")
     tune.add_argument("scenario", help="scenario with a hydraulic or pneumatic [actuator]")
-    tune.add_argument("--out", type=Path, help="fragment file [runs/<scenario name>/force_loop.toml]")
+    tune.add_argument("--out", type=Path, help="fragment file [runs/<scenario name>.force_loop.toml]; beside, not inside, the run folder that a run replaces whole")
     tune.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     tune.add_argument("--relay", type=float, default=0.1, help="relay amplitude d, fraction of the command range [0.1]")
     tune.add_argument("--hysteresis", type=float, default=0.005, help="relay hysteresis, fraction of F_ref [0.005]")
@@ -125,7 +125,7 @@ def _cmd_tune_force(args) -> int:
     except ValueError as exc:
         raise ScenarioError([f"{path}: actuator: {exc}"]) from None
     text = fragment(res, sc.name)
-    out = args.out if args.out is not None else Path("runs") / sc.name / "force_loop.toml"
+    out = args.out if args.out is not None else Path("runs") / f"{sc.name}.force_loop.toml"
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(out, text)
     print(text)
