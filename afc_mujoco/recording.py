@@ -50,12 +50,33 @@ _RUN_COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (
                 (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
 
 
-def blueprint(run_names: list[str]) -> rrb.Blueprint:
-    """The default layout: 3D rig view left, the response panels right."""
-    plots = [rrb.TimeSeriesView(origin=f"/plots/{q}", name=title) for q, title in PANELS]
+#: Frame rate of the 3D rig [Hz]: the plots keep every sample, the animation
+#: needs no more than the screen shows (and the file stays small).
+FRAME_RATE = 50.0
+#: Sample rate of the recorded plots [Hz] (at most): the viewer's curves; every
+#: sample at the control rate is in timeseries.csv.
+PLOT_RATE = 250.0
+#: Spacing of the rigs along x [m].
+SPACING = 1.3
+
+
+def blueprint(run_names: list[str], signals: bool = False) -> rrb.Blueprint:
+    """The default layout: the 3D rigs left (framed by the camera), the response,
+    road and controller-signal panels right.  The plots carry no legend box (it
+    covered the curves): each run's colour is its label's above its rig in 3D,
+    and hovering a curve names it."""
+    legend = rrb.PlotLegend(visible=False)
+    plots = [rrb.TimeSeriesView(origin=f"/plots/{q}", name=title, plot_legend=legend) for q, title in PANELS]
+    plots.append(rrb.TimeSeriesView(origin="/plots/road", name="Road displacement z_r [m]", plot_legend=legend))
+    if signals:
+        plots.append(rrb.TimeSeriesView(origin="/signals", name="Controller signals (SI)", plot_legend=legend))
+    cx = 0.5 * SPACING * max(len(run_names) - 1, 0)
+    span = SPACING * max(len(run_names), 1)
+    eye = rrb.EyeControls3D(position=[cx, -1.5 * span - 1.5, 1.0], look_target=[cx, 0.0, 0.45],
+                            eye_up=[0.0, 0.0, 1.0])
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/rig", name="Rig"),
+            rrb.Spatial3DView(origin="/rig", name="Rig", eye_controls=eye),
             rrb.Grid(*plots),
             column_shares=[2, 3],
         ),
@@ -63,10 +84,27 @@ def blueprint(run_names: list[str]) -> rrb.Blueprint:
     )
 
 
-def _log_static_geometry(rec: rr.RecordingStream, model: mujoco.MjModel, root: str, x_offset: float):
-    """Boxes and cylinders of every geom, as static children of their bodies."""
+def _zigzag(bottom: np.ndarray, top: np.ndarray, x: float, width: float, turns: int = 6) -> np.ndarray:
+    """Strips of a coil spring [m] between heights ``bottom`` and ``top`` (n frames) at ``x``:
+    shape (n, 2 turns + 2, 3), so its length follows the state frame by frame."""
+    k = 2 * turns + 2
+    frac = np.linspace(0.0, 1.0, k)
+    side = np.zeros(k)
+    side[1:-1] = np.where(np.arange(1, k - 1) % 2, width, -width)
+    pts = np.zeros((len(bottom), k, 3))
+    pts[:, :, 0] = x + side
+    pts[:, :, 2] = bottom[:, None] + frac[None, :] * (top - bottom)[:, None]
+    return pts
+
+
+def _log_static_geometry(rec: rr.RecordingStream, model: mujoco.MjModel, root: str, x_offset: float,
+                         floor_span: float | None = None):
+    """Boxes and cylinders of every geom, as static children of their bodies; the
+    floor (a plane) only where ``floor_span`` [m] is given, wide enough for every rig."""
     for g in range(model.ngeom):
         gtype = model.geom_type[g]
+        if gtype == mujoco.mjtGeom.mjGEOM_PLANE and floor_span is None:
+            continue
         body = model.geom_bodyid[g]
         bname = model.body(body).name or "world"
         gname = model.geom(g).name or f"geom{g}"
@@ -82,8 +120,10 @@ def _log_static_geometry(rec: rr.RecordingStream, model: mujoco.MjModel, root: s
         elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
             rec.log(path, rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[rgba],
                                          fill_mode="solid"), static=True)
-        elif gtype == mujoco.mjtGeom.mjGEOM_PLANE:
-            rec.log(path, rr.Boxes3D(half_sizes=[[size[0], size[1], 0.001]], colors=[rgba],
+        elif gtype == mujoco.mjtGeom.mjGEOM_PLANE:   # one floor under every rig
+            half_x = max(size[0], 0.5 * floor_span + 0.8)
+            rec.log(path, rr.Transform3D(translation=model.geom_pos[g] + [0.5 * floor_span, 0, 0]), static=True)
+            rec.log(path, rr.Boxes3D(half_sizes=[[half_x, max(size[1], 0.8), 0.001]], colors=[rgba],
                                      fill_mode="solid"), static=True)
     for b in range(1, model.nbody):
         name = model.body(b).name
@@ -112,24 +152,22 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
     rec = None
     ok = False
     try:
-        rec = rr.RecordingStream("afc_mujoco", recording_id=recording_id or scenario_name,
+        rec = rr.RecordingStream(scenario_name, recording_id=recording_id or scenario_name,
                                  send_properties=False)
-        rec.save(str(tmp), default_blueprint=blueprint(list(runs)))
+        signals = any(set(r.timeseries) - set(_KNOWN_COLUMNS) for r in runs.values())
+        rec.save(str(tmp), default_blueprint=blueprint(list(runs), signals=signals))
+        rec.send_recording_name(scenario_name)
+        span = SPACING * (len(runs) - 1)
         for i, (name, run) in enumerate(runs.items()):
             ts = run.timeseries
             model = models[name]
             root = f"/rig/{name}"
-            x_off = 1.3 * i
-            _log_static_geometry(rec, model, root, x_off)
-            times = rr.TimeColumn("time", duration=ts["t"])
-            for b, col in _MOVING.items():
-                base = model.body_pos[model.body(b).id]
-                tr = np.zeros((len(ts["t"]), 3))
-                tr[:, 0] = base[0] + x_off
-                tr[:, 1] = base[1]
-                tr[:, 2] = base[2] + ts[col]
-                rec.send_columns(f"{root}/{b}", indexes=[times], columns=rr.Transform3D.columns(translation=tr))
+            x_off = SPACING * i
             colour = _RUN_COLOURS[i % len(_RUN_COLOURS)]
+            _log_static_geometry(rec, model, root, x_off, floor_span=span if i == 0 else None)
+            _log_rig_motion(rec, model, root, x_off, ts, colour, name)
+            ts = _decimated(ts, PLOT_RATE)
+            times = rr.TimeColumn("time", duration=ts["t"])
             series = {"body_disp": ts["z_s"], "susp_defl": ts["susp_defl"], "body_acc": ts["body_acc"],
                       "tyre_defl": ts["tyre_defl"]}
             for q, values in series.items():
@@ -141,11 +179,11 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
                 c = colour if q == "f_act" else tuple(int(0.5 * v + 127) for v in colour)
                 rec.log(ent, rr.SeriesLines(colors=[c], names=[f"{name} {q}"]), static=True)
                 rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=ts[q]))
-            for extra in sorted(set(ts) - set(series) - {"t", "z_r", "z_s", "z_u", "tyre_force",
-                                                          "f_act", "f_cmd"}):
+            for extra in sorted(set(ts) - set(_KNOWN_COLUMNS)):
                 ent = f"/signals/{name}/{extra}"
                 rec.send_columns(ent, indexes=[times], columns=rr.Scalars.columns(scalars=ts[extra]))
             road = f"/plots/road/{name}"
+            rec.log(road, rr.SeriesLines(colors=[colour], names=[name]), static=True)
             rec.send_columns(road, indexes=[times], columns=rr.Scalars.columns(scalars=ts["z_r"]))
         try:   # bounded: a writer thread that died on a full disk may never report back
             rec.flush(timeout_sec=_FLUSH_TIMEOUT)
@@ -162,6 +200,54 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
         if not ok:
             tmp.unlink(missing_ok=True)
     return path
+
+
+#: Trace columns with a panel of their own (the rest are controller signals).
+_KNOWN_COLUMNS = ("t", "z_r", "z_s", "z_u", "tyre_force", "f_act", "f_cmd", "body_disp", "susp_defl",
+                  "body_acc", "tyre_defl", "wheel_acc", "road_disp", "body_disp")
+
+
+def _decimated(ts: dict, rate: float) -> dict:
+    """Every column of a trace at most ``rate`` [Hz] (every n-th sample)."""
+    t = ts["t"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    step = max(1, int(round(1.0 / (rate * dt))))
+    return {k: np.asarray(v)[::step] for k, v in ts.items()}
+
+
+def _log_rig_motion(rec, model, root: str, x_off: float, ts: dict, colour, name: str) -> None:
+    """The moving bodies, the suspension spring and the tyre spring at :data:`FRAME_RATE`,
+    and the run's label above its rig, tinted with its plot colour."""
+    t = ts["t"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    idx = np.arange(0, len(t), max(1, int(round(1.0 / (FRAME_RATE * dt)))))
+    frames = rr.TimeColumn("time", duration=t[idx])
+    z = {}
+    for b, col in _MOVING.items():
+        base = model.body_pos[model.body(b).id]
+        tr = np.zeros((len(idx), 3))
+        tr[:, 0] = base[0] + x_off
+        tr[:, 1] = base[1]
+        tr[:, 2] = base[2] + ts[col][idx]
+        z[b] = tr[:, 2]
+        rec.send_columns(f"{root}/{b}", indexes=[frames], columns=rr.Transform3D.columns(translation=tr))
+    strips = {"suspension_spring": _zigzag(z[WHEEL], z[BODY], x_off - 0.12, 0.04),
+              "tyre_spring": _zigzag(z[PISTON], z[WHEEL], x_off, 0.05, turns=3)}
+    light = tuple(int(0.6 * v + 100) for v in colour)
+    for part, pts in strips.items():
+        ent = f"{root}/{part}"
+        rec.log(ent, rr.LineStrips3D.from_fields(colors=[light], radii=[0.006]), static=True)
+        rec.send_columns(ent, indexes=[frames],
+                         columns=rr.LineStrips3D.columns(strips=pts).partition(np.ones(len(idx), int)))
+    # Damper and strut: a straight rod beside the spring, from wheel to body.
+    rod = np.stack([np.stack([np.full(len(idx), x_off + 0.12), np.zeros(len(idx)), z[WHEEL]], 1),
+                    np.stack([np.full(len(idx), x_off + 0.12), np.zeros(len(idx)), z[BODY]], 1)], 1)
+    rec.log(f"{root}/damper_strut", rr.LineStrips3D.from_fields(colors=[colour], radii=[0.015]), static=True)
+    rec.send_columns(f"{root}/damper_strut", indexes=[frames],
+                     columns=rr.LineStrips3D.columns(strips=rod).partition(np.ones(len(idx), int)))
+    top = float(np.max(z[BODY])) + 0.35
+    rec.log(f"{root}/label", rr.Points3D([[x_off, 0.0, top]], labels=[name], colors=[colour], radii=[0.02],
+                                         show_labels=True), static=True)
 
 
 #: Longest wait for the recording to reach the disk [s].
