@@ -1,6 +1,11 @@
-"""Figures laid out like the seed's: the four responses, one line per run; the strut's force tracking."""
+"""Figures laid out like the seed's: the road and the four responses, one line per run; the strut's
+force tracking."""
 
 from __future__ import annotations
+
+import textwrap
+
+import numpy as np
 
 from .fileio import png_bytes, pyplot
 
@@ -15,23 +20,60 @@ PANELS = (
 )
 
 
+def _symlog_threshold(result, col: str) -> float | None:
+    """Linear range [unit of ``col``] of a symlog axis when the quietest run's peak
+    is under a tenth of the loudest's (its line would lie flat on zero at linear
+    scale): that quietest peak rounded down to a decade (clean ticks), so it fills
+    the linear part; None otherwise."""
+    peaks = [float(np.max(np.abs(r.timeseries[col]))) for r in result.runs.values()]
+    peaks = [p for p in peaks if p > 0.0 and np.isfinite(p)]
+    if len(peaks) < 2 or min(peaks) > 0.1 * max(peaks):
+        return None
+    return float(10.0 ** np.floor(np.log10(min(peaks))))
+
+
 def responses_figure(result, dpi: int = 110) -> bytes:
-    """PNG bytes: a 2x2 grid of the responses of every run."""
+    """PNG bytes: the road on top, then a 2x2 grid of the responses of every run.
+    A panel whose quietest run would lie flat on zero is drawn on a symlog axis."""
     plt = pyplot()
 
     styles = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1))]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    for ax, (col, label) in zip(axes.flat, PANELS):
+    fig = plt.figure(figsize=(11, 9))
+    grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 2.0, 2.0])
+    road = fig.add_subplot(grid[0, :])
+    axes = [fig.add_subplot(grid[1 + k // 2, k % 2]) for k in range(4)]
+    for ax in axes[1:]:
+        ax.sharex(axes[0])
+    drawn = []
+    for i, (name, run) in enumerate(result.runs.items()):
+        z_r = run.timeseries["z_r"]
+        if not any(np.array_equal(z_r, d) for d in drawn):   # runs on one road share one line
+            road.plot(run.timeseries["t"], z_r, color="0.35", linewidth=1.0,
+                      linestyle=styles[len(drawn) % len(styles)])
+            drawn.append(z_r)
+    road.set_ylabel("Road z_r [m]")
+    road.grid(True, alpha=0.3)
+    road.set_xlabel("Time [s]", fontsize=9)
+    for ax, (col, label) in zip(axes, PANELS):
         for i, (name, run) in enumerate(result.runs.items()):
             ts = run.timeseries
             ax.plot(ts["t"], ts[col], linestyle=styles[i % len(styles)], linewidth=1.2, label=name)
-        ax.set_ylabel(label)
+        linthresh = _symlog_threshold(result, col)
+        if linthresh is not None:
+            ax.set_yscale("symlog", linthresh=linthresh, linscale=1.5)
+            label += " (symlog)"
+        ax.set_ylabel(label, fontsize=9)
         ax.grid(True, alpha=0.3)
-    for ax in axes[1]:
+    for ax in axes[:2]:
+        ax.tick_params(labelbottom=False)
+    for ax in axes[2:]:
         ax.set_xlabel("Time [s]")
-    axes[0, 0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"{result.scenario.name}: {result.scenario.description}"[:110], fontsize=10)
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    title = textwrap.fill(f"{result.scenario.name}: {result.scenario.description}", width=110,
+                          break_long_words=False, break_on_hyphens=False)
+    fig.suptitle(title, fontsize=10)
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     return png_bytes(fig, dpi)
 
 

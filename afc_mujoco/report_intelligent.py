@@ -48,7 +48,9 @@ def signal_groups(run) -> list[tuple[str, bool, list[str]]]:
     """The groups of :data:`SIGNAL_GROUPS` present in one run: (label, log, columns).
 
     Columns that stay constant over the run (a drift whose learning rate is 0, a
-    health monitor that never tripped) are left out, except the mass estimate.
+    health monitor that never tripped) are left out.  A constant mass estimate (a
+    fixed M') is kept only beside something that does learn: alone it is no
+    learning to show, and then the run has no group at all.
     """
     ts = run.timeseries
     out = []
@@ -57,6 +59,9 @@ def signal_groups(run) -> list[tuple[str, bool, list[str]]]:
                 if c == "mass_estimate" or np.ptp(ts[c]) > 0.0 or (log and np.any(ts[c] != 0.0))]
         if cols:
             out.append((label, log, cols))
+    fixed_mass = "mass_estimate" in ts and not np.ptp(ts["mass_estimate"]) > 0.0
+    if fixed_mass and all(cols == ["mass_estimate"] for _, _, cols in out):
+        return []
     return out
 
 

@@ -134,3 +134,17 @@ def test_sigterm_during_a_run_exits_non_zero_and_leaves_no_half_file(tmp_path):
     assert proc.returncode != 0
     assert "interrupted" in err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_no_learning_figure_for_a_fixed_mass_estimate():
+    from types import SimpleNamespace
+
+    from afc_mujoco.report_intelligent import signal_groups, signals_figure
+
+    t = np.arange(50) * 0.01
+    fixed = SimpleNamespace(timeseries={"t": t, "mass_estimate": np.full(50, 290.0), "afc_gain": np.ones(50)},
+                            controller="pid_afc")
+    assert signal_groups(fixed) == []
+    assert signals_figure(SimpleNamespace(runs={"pid_afc": fixed}, scenario=None)) is None
+    learning = SimpleNamespace(timeseries={"t": t, "mass_estimate": 290.0 + t}, controller="fnafc")
+    assert [g[0] for g in signal_groups(learning)] == ["Estimated mass M' [kg]"]
