@@ -75,7 +75,7 @@ __all__ = ["AFCParams", "AFCLoopParams", "AFCMonitoredParams", "MassParams", "AF
 
 class MassParams(ParamsBase):
     method: Literal["constant", "ilc"] = Field("constant", description="estimated-mass method")
-    mass_ratio: float = Field(1.0, ge=0, description="M'/nominal m_s (constant; the initial value for ilc)")
+    mass_ratio: float = Field(1.0, ge=0, description="M'/nominal m_s [-] (constant; the initial value for ilc)")
     mass: Optional[float] = Field(None, ge=0, description="explicit M' [kg] (overrides mass_ratio)")
     learning_rate: float = Field(2.0e4, ge=0, description="ilc: Φ [kg per m of RMS error]")
     iteration: float = Field(1.0, gt=0, description="ilc: length of one learning iteration [s]")

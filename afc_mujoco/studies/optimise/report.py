@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...fileio import csv_text, json_text, png_bytes, pyplot, write_files
-from ...metrics import METRIC_KEYS
+from ...metrics import METRIC_KEYS, metric_unit
+from ..sweep.report import axis_label
 from ..common import manifest_base
 from .run import OptimiseResult
 
@@ -64,8 +65,8 @@ def pareto_figure(res: OptimiseResult) -> bytes:
         xl, yl = ax.get_xlim(), ax.get_ylim()
         n_out = sum(1 for e in ok if not (xl[0] <= e["metrics"][a] <= xl[1] and yl[0] <= e["metrics"][b] <= yl[1]))
         ax.set_title(f"{n_out} evaluated point(s) outside the axes" if n_out else "", fontsize=8)
-        ax.set_xlabel(a)
-        ax.set_ylabel(b)
+        ax.set_xlabel(axis_label(a, metric_unit(a)))
+        ax.set_ylabel(axis_label(b, metric_unit(b)))
         ax.grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=7)
     fig.suptitle(f"{st.spec.name}: NSGA-II over {', '.join(st.keys)} of run {st.run_name!r} "

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from ...fileio import csv_cell, csv_text, png_bytes, pyplot, write_files
-from ...metrics import METRIC_KEYS, TABLE_METRICS, find_baseline
+from ...metrics import METRIC_KEYS, TABLE_METRICS, find_baseline, metric_unit
 from ..common import manifest_base
 from .run import RunRecord, SweepResult
 
@@ -26,6 +27,32 @@ HEADLINE_METRICS = ("body_disp_rms", "body_acc_rms", "body_acc_wk_rms", "susp_de
                     "tyre_defl_rms", "dynamic_tyre_load_ratio")
 BASELINES = ("passive", "pid")
 _UNITS = {**TABLE_METRICS, "body_acc_wk_rms": "m/s²", "f_act_rms": "N", "f_act_peak": "N", "lift_off_time": "s"}
+
+
+def axis_label(key: str, unit: str | None) -> str:
+    """``key [unit]``; ``[-]`` for a unit-less quantity, no brackets when the unit is unknown."""
+    return f"{key} [{unit}]" if unit else key
+
+
+def key_unit(sweep, key: str) -> str | None:
+    """Unit of a swept scenario key (``rig.sprung_mass``: kg), read from the
+    ``[...]`` of its field's description in the validated base scenario
+    (controllers addressed by name or index); None where none is given."""
+    from ...scenario import parse_scenario
+    try:
+        node = parse_scenario(sweep.base_raw, base_dir=sweep.scenario_path.parent)
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if isinstance(node, (list, tuple)):
+                node = next((c for c in node if getattr(c, "name", None) == part), None) \
+                    if not part.isdigit() else node[int(part)]
+            else:
+                node = getattr(node, part)
+        field = type(node).model_fields[parts[-1]]
+    except Exception:    # a key the schema cannot resolve statically: no unit, still a label
+        return None
+    found = re.findall(r"\[([^\]]+)\]", field.description or "")
+    return found[-1] if found else None
 
 def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
     """(columns, rows) of results.csv: one row per case x run, in case order."""
@@ -186,7 +213,7 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
         ax.axvline(xm, color="0.4", ls="--", lw=1.0, label=(sw.spec.plot.x_marks_label or None) if j == 0 else None)
     if not numeric:
         ax.set_xticks(range(len(cats)), cats)
-    ax.set_xlabel(xkey)
+    ax.set_xlabel(axis_label(xkey, key_unit(sw, xkey)))
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3, which="both")
     if ax.get_legend_handles_labels()[0]:
@@ -221,7 +248,8 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
         print("note: results.parquet skipped (pip install 'afc-mujoco[parquet]')", file=sys.stderr)
     files["summary.md"] = summary_markdown(result, cols, rows)
     m = plot.metric
-    files[f"{m}.png"] = _plot(result, cols, rows, m, f"{m} [{_UNITS.get(m, '-')}]", sw.run_names, plot.log_y)
+    files[f"{m}.png"] = _plot(result, cols, rows, m, axis_label(m, metric_unit(m) or _UNITS.get(m, "-")),
+                              sw.run_names, plot.log_y)
     red = f"{m}_reduction_vs_passive_pct"
     if red in cols and m in HEADLINE_METRICS:
         others = [n for n in sw.run_names if n != find_baseline("passive", sw.run_names, sw.run_kinds)]
