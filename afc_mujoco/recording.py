@@ -4,6 +4,7 @@ Layout of one ``recording.rrd`` (one entity path per run, so every scheme of a
 comparison sits side by side)::
 
     /rig/<run>/...                 3D geometry of the rig, moved by the trace
+    /rig/<run>/road_ahead          the next second of road, laid out along x from the wheel
     /plots/<quantity>/<run>        body_disp, susp_defl, body_acc, tyre_defl,
                                    f_act, f_cmd (+ controller signals)
 
@@ -245,10 +246,37 @@ def _log_rig_motion(rec, model, root: str, x_off: float, ts: dict, colour, name:
     rec.log(f"{root}/damper_strut", rr.LineStrips3D.from_fields(colors=[colour], radii=[0.015]), static=True)
     rec.send_columns(f"{root}/damper_strut", indexes=[frames],
                      columns=rr.LineStrips3D.columns(strips=rod).partition(np.ones(len(idx), int)))
+    _log_road_ahead(rec, root, x_off, t, ts["z_r"], idx, frames, z[PISTON] - ts["z_r"][idx])
     top = float(np.max(z[BODY])) + 0.35
     rec.log(f"{root}/label", rr.Points3D([[x_off, 0.0, top]], labels=[name], colors=[colour], radii=[0.02],
                                          show_labels=True), static=True)
 
+
+def _log_road_ahead(rec, root: str, x_off: float, t: np.ndarray, z_r: np.ndarray, idx: np.ndarray,
+                    frames, z0: np.ndarray) -> None:
+    """The road the wheel meets next: z_r(t + s) for the next :data:`ROAD_AHEAD` [s],
+    laid out along +x from under the wheel (where it is the piston plate's height)
+    over :data:`ROAD_LENGTH` [m], just in front of the plate, one strip a frame.
+    ``t`` [s], ``z_r`` [m]: the full trace; ``idx``: its frame samples; ``z0`` [m]:
+    the plate's rest height at each frame."""
+    ahead = np.linspace(0.0, ROAD_AHEAD, _ROAD_POINTS)
+    pts = np.zeros((len(idx), _ROAD_POINTS, 3))
+    pts[:, :, 0] = x_off + ahead * (ROAD_LENGTH / ROAD_AHEAD)
+    pts[:, :, 1] = -0.15
+    # Past the end of the run the road holds its last value (np.interp clamps).
+    pts[:, :, 2] = z0[:, None] + np.interp(t[idx][:, None] + ahead[None, :], t, z_r)
+    ent = f"{root}/road_ahead"
+    rec.log(ent, rr.LineStrips3D.from_fields(colors=[(20, 20, 20)], radii=[0.008]), static=True)
+    rec.send_columns(ent, indexes=[frames],
+                     columns=rr.LineStrips3D.columns(strips=pts.astype(np.float32)).partition(np.ones(len(idx), int)))
+
+
+#: Time of road drawn ahead of each wheel [s], the length it is laid out on [m]
+#: (short of the next rig), and its points (every 25 ms of road: a 20 Hz sine
+#: still shows its shape).
+ROAD_AHEAD = 1.0
+ROAD_LENGTH = 0.7
+_ROAD_POINTS = 41
 
 #: Longest wait for the recording to reach the disk [s].
 _FLUSH_TIMEOUT = 300.0

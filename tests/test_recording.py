@@ -40,7 +40,7 @@ def test_entities_a_user_sees(recording, tmp_path):
     assert out.returncode == 0, out.stderr
     text = out.stdout + out.stderr
     for run in ("passive", "skyhook", "pid", "pid_afc"):
-        for part in ("suspension_spring", "tyre_spring", "damper_strut", "label"):
+        for part in ("suspension_spring", "tyre_spring", "damper_strut", "label", "road_ahead"):
             assert f"/rig/{run}/{part}" in text, (run, part)
         assert f"/plots/road/{run}" in text
     # One floor, under the first rig, wide enough for all.
