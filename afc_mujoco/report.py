@@ -95,7 +95,8 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
         ax.set_title(title, fontsize=9)
         ax.set_ylabel("Force [N]")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
+    # Above the top panel, right of its title: inside, it covered the peaks.
+    axes[0, 0].legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2, fontsize=8, frameon=False)
     axes[-1, 0].set_xlabel("Time [s]")
     fig.tight_layout()
     return png_bytes(fig, dpi)
