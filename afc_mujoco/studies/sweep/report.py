@@ -37,15 +37,15 @@ def axis_label(key: str, unit: str | None) -> str:
 def key_unit(sweep, key: str) -> str | None:
     """Unit of a swept scenario key (``rig.sprung_mass``: kg), read from the
     ``[...]`` of its field's description in the validated base scenario
-    (controllers addressed by name or index); None where none is given."""
+    (controllers addressed by run name -- name, else kind -- or index); None where none is given."""
     from ...scenario import parse_scenario
     try:
         node = parse_scenario(sweep.base_raw, base_dir=sweep.scenario_path.parent)
         parts = key.split(".")
         for part in parts[:-1]:
             if isinstance(node, (list, tuple)):
-                node = next((c for c in node if getattr(c, "name", None) == part), None) \
-                    if not part.isdigit() else node[int(part)]
+                node = node[int(part)] if part.isdigit() else \
+                    next(c for c in node if (getattr(c, "name", None) or getattr(c, "kind", None)) == part)
             else:
                 node = getattr(node, part)
         field = type(node).model_fields[parts[-1]]
