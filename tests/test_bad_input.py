@@ -3,6 +3,7 @@ and exit code 2 -- never a traceback (hypothesis, derandomised for CI)."""
 
 import string
 import textwrap
+import pytest
 
 from hypothesis import HealthCheck, given, settings, strategies as st
 
@@ -57,6 +58,7 @@ def test_overrides_never_crash(tmp_path, capsys, sets):
     _check(code, capsys.readouterr().err)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1, max_size=2))
 def test_runs_with_overrides_never_crash(tmp_path, capsys, sets):
@@ -100,7 +102,7 @@ def test_edited_files_never_crash(tmp_path, capsys, line, replacement):
 
 import os  # noqa: E402
 
-import pytest  # noqa: E402
+
 
 
 def _refused(tmp_path, capsys, args, *words):

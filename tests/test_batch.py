@@ -67,6 +67,7 @@ def _plan(cases):
     return vectorised.plan([p[2] for p in parts], [p[3] for p in parts])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("actuator", ["ideal", "hydraulic"])
 def test_every_batched_run_equals_its_single_run(make_scenario, actuator):
     cases = _cases(make_scenario, actuator)
@@ -94,6 +95,7 @@ OPTIONS = [  # every option of the vectorised kinds, one case each, mixed in one
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("actuator", ["ideal", "hydraulic"])
 def test_every_option_of_the_vectorised_kinds(make_scenario, actuator):
     ctrls = [dict(c, name=f"o{i}") for i, c in enumerate(OPTIONS)]

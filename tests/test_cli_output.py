@@ -46,6 +46,7 @@ def test_summary_has_wk_and_changes(result):
     assert "[m/s²]" in text
 
 
+@pytest.mark.slow
 def test_run_prints_the_summary_only(tmp_path):
     out = _run("run", "passive_step", "--out", str(tmp_path / "o"), "--no-record", "--set", "duration=1",
                cwd=tmp_path)
@@ -55,6 +56,7 @@ def test_run_prints_the_summary_only(tmp_path):
     assert "Wk comfort" in out.stdout
 
 
+@pytest.mark.slow
 def test_list_fits_100_columns():
     out = _run("list")
     assert out.returncode == 0, out.stderr
@@ -89,6 +91,7 @@ def test_path_rule(tmp_path, monkeypatch):
     assert find_scenario("no_such_scenario") == Path("no_such_scenario")
 
 
+@pytest.mark.slow
 def test_commands_share_the_path_rule(tmp_path):
     assert _run("validate", "passive_step", cwd=tmp_path).returncode == 0
     assert _run("validate", "scenarios/examples/passive_step.toml", cwd=tmp_path).returncode == 0

@@ -262,6 +262,7 @@ def _differs(a: dict, b: dict) -> bool:
     return any(not np.array_equal(a[c], b[c], equal_nan=True) for c in a)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind,key,value", list(_cases()))
 def test_every_option_acts_or_is_refused(kind, key, value, tmp_path):
     if value == _NO_VALUE:

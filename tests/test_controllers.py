@@ -17,6 +17,7 @@ CONTRACT_PARAMS = {"schedule": {"segments": [{"until": 0.2, "controller": {"kind
                                              {"controller": {"kind": "pid_afc"}}]}}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
 def test_every_controller_runs_finite_and_deterministic(make_scenario, kind):
     ctrl = {"kind": kind, **CONTRACT_PARAMS.get(kind, {})}
@@ -93,6 +94,7 @@ def test_schedule_refuses_bad_segments(make_scenario):
         make_scenario(controllers=[{"kind": "schedule", "segments": [{"controller": {"kind": "warp"}}]}])
 
 
+@pytest.mark.slow
 def test_controllers_run_without_mujoco_or_the_rig_package():
     """Every kind builds and steps on a nominal rig made by hand, in a process where
     neither MuJoCo nor afc_mujoco.rig (beyond its MuJoCo-free contract) is imported."""

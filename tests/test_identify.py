@@ -231,6 +231,7 @@ def test_study_writes_models_curves_plots_and_report(tiny_run):
     assert {float(r["evaluations"]) for r in rows if r["method"] == "pso"} >= {10.0, 600.0}
 
 
+@pytest.mark.slow
 def test_report_states_the_measured_comparison_whichever_way_it_falls(tiny_run):
     doc = json.loads((tiny_run / "out" / "metrics.json").read_text())
     ee = doc["comparison"]["equal_evaluations"]

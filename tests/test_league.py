@@ -52,6 +52,7 @@ def ci_run(tmp_path_factory):
     return lg, res, tasks
 
 
+@pytest.mark.slow
 def test_the_optimiser_sees_only_training_roads(ci_run):
     lg, res, tasks = ci_run
     train = {r.name: r.road for r in lg.spec.train}
@@ -93,6 +94,7 @@ def test_the_chosen_gains_reproduce_and_the_tuned_files_run(ci_run, tmp_path):
     assert sc.controllers[1].kp == res.tuning["pid"].gains["kp"]
 
 
+@pytest.mark.slow
 def test_the_ci_suite_runs_end_to_end_from_the_command_line(tmp_path, capsys):
     assert main(["league", str(CI), "--executor", "serial", "--out", str(tmp_path), "--quiet"]) == 0
     files = _files(tmp_path)
@@ -116,6 +118,7 @@ def test_same_suite_same_bytes_serial_and_two_processes(tmp_path):
             assert out["serial"][name] == out["process:2"][name], name
 
 
+@pytest.mark.slow
 def test_the_default_suite_validates():
     lg = load_league(DEFAULT)
     kinds = {s.kind for s in lg.spec.schemes}
@@ -150,6 +153,7 @@ def test_bad_input_is_refused_naming_the_key(tmp_path, capsys, args, key):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_limits_no_scheme_can_meet_are_reported_not_crashed(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["league", str(CI), "--out", str(out), "--quiet", "--executor", "serial",

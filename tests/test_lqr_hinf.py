@@ -168,6 +168,7 @@ def _rms(x, t, t0=5.0):
     return float(np.sqrt(np.mean(x[t >= t0] ** 2)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["lqr", "hinf"])
 def test_rig_matches_the_linear_closed_loop_on_a_random_road(iso_runs, kind):
     """Ideal actuator, ISO 8608 class B at 10 m/s (the tyre never lifts off):

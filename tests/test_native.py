@@ -47,6 +47,7 @@ def _run(sc, on: bool):
         native.set_enabled(True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_native_and_python_callbacks_give_the_same_trajectories(make_scenario, case):
     sc = make_scenario(road=SINE, duration=1.5, **CASES[case])

@@ -184,6 +184,7 @@ def test_sanafc_better_than_pid_better_than_passive(results, path):
     assert _m(res, "sanafc", "tyre_defl_rms") < _m(res, "passive", "tyre_defl_rms")
 
 
+@pytest.mark.slow
 def test_sanafc_networks_learn_the_mass_and_the_inverse(results):
     ts = results(CH7_FIG11).runs["sanafc"].timeseries
     late = ts["t"] > 5.0
@@ -263,6 +264,7 @@ def test_afcis_hybrid_better_than_afc_better_than_passive_at_the_body_mode(resul
     assert vib["afcis_zvdd"]["vib_body"] < vib["afcis_zvd"]["vib_body"] < vib["afcis_zv"]["vib_body"]
 
 
+@pytest.mark.slow
 def test_afcis_time_responses_beat_passive(results):
     res = results(CH6)
     for key in ("body_disp_rms", "body_acc_rms", "susp_defl_rms", "tyre_defl_rms"):

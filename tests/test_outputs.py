@@ -118,6 +118,7 @@ def test_no_record_and_interrupted_runs_leave_no_half_files(tmp_path, monkeypatc
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_sigterm_during_a_run_exits_non_zero_and_leaves_no_half_file(tmp_path):
     """A real kill: the CLI in a subprocess gets SIGTERM mid-run."""
     import signal

@@ -15,6 +15,7 @@ def schemes():
     return load_scenario("scenarios/examples/response_schemes.toml")
 
 
+@pytest.mark.slow
 def test_passive_transmissibility_matches_the_closed_form_within_2_percent(schemes):
     s = ResponseSettings(f_min=0.5, f_max=20.0, n_lines=30)
     m = measure_run(schemes, "passive", s)
@@ -34,6 +35,7 @@ def test_passive_transmissibility_matches_the_closed_form_within_2_percent(schem
         np.testing.assert_allclose(a[name], expected[name], rtol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("run", ["skyhook", "lqr"])
 def test_controlled_transmissibility_matches_the_sampled_linear_loop(schemes, run):
     s = ResponseSettings(n_lines=20)
@@ -44,6 +46,7 @@ def test_controlled_transmissibility_matches_the_sampled_linear_loop(schemes, ru
         np.testing.assert_allclose(m[name], a[name], rtol=1e-3, err_msg=name)
 
 
+@pytest.mark.slow
 def test_response_files(schemes, tmp_path):
     s = ResponseSettings(n_lines=8, period=4.0, settle=4.0, n_periods=2, n_analytic=20)
     m = measure_run(schemes, "passive", s)

@@ -141,6 +141,7 @@ def test_an_out_that_is_a_link_is_replaced_as_the_link(tmp_path):
     assert _leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_two_concurrent_runs_into_one_folder_each_end_cleanly(tmp_path):
     out = tmp_path / "out"
     a, b = _scenario(tmp_path, TWO, "alpha"), _scenario(tmp_path, ONE, "beta")
@@ -158,6 +159,7 @@ def test_two_concurrent_runs_into_one_folder_each_end_cleanly(tmp_path):
 
 @pytest.mark.parametrize("failure,code", [(KeyboardInterrupt, 130), (OSError(errno.ENOSPC, "No space left"), 4),
                                           (OSError(errno.EIO, "Input/output error"), 4)])
+@pytest.mark.slow
 def test_a_failure_while_writing_leaves_the_previous_folder_intact(tmp_path, capsys, monkeypatch, failure, code):
     out = tmp_path / "out"
     assert main(["run", str(_scenario(tmp_path)), "--out", str(out)]) == 0
@@ -232,6 +234,7 @@ def _kill_loop(tmp_path, delays):
     return codes
 
 
+@pytest.mark.slow
 def test_sigterm_and_sigint_during_imports_and_the_run_exit_130(tmp_path):
     assert 130 in _kill_loop(tmp_path, [0.25, 1.5])
 
@@ -246,6 +249,7 @@ def test_signals_at_random_moments_never_leave_a_temporary_file(tmp_path):
     assert time.monotonic() - t0 < 90
 
 
+@pytest.mark.slow
 def test_sigkill_leaves_at_most_the_staging_folder_which_the_next_run_removes(tmp_path):
     out = tmp_path / "out"
     sc = _scenario(tmp_path, TWO, "second", duration=1.0)

@@ -100,6 +100,7 @@ def test_schema_lists_every_road_and_controller_kind(capsys):
     assert json.loads(capsys.readouterr().out)["title"] == "Scenario"
 
 
+@pytest.mark.slow
 def test_every_shipped_scenario_validates():
     from afc_mujoco import assets
     files = assets.shipped_scenarios()
@@ -115,6 +116,7 @@ def test_list_names_scenarios_roads_controllers_and_parameter_sets(capsys):
         assert word in out
 
 
+@pytest.mark.slow
 def test_console_script_reports_bad_input_without_traceback(tmp_path):
     p = _write(tmp_path, GOOD + "\nspeed = 3\n")
     r = subprocess.run([sys.executable, "-m", "afc_mujoco.cli", "validate", str(p)], capture_output=True, text=True)
