@@ -66,3 +66,21 @@ def test_saturating_strut_on_the_bump_not_worse_than_passive():
         ts = r.runs[name].timeseries
         for key in ("body_acc", "z_s"):
             assert _rms(ts[key]) < _rms(p[key]), (name, key)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "out of reach on the lab measurement chain: with the position loop (10 kN/m) and the bias estimate "
+    "the AFC schemes keep the body's position on the bump (displacement +52 / +75 % vs passive) but the "
+    "saturated valve transmits the edge whatever the command: body acceleration pid_afc -10.7 %, "
+    "skyhook_afc -2.8 % vs passive (a zero-force demand alone is 16 % worse than passive)"))
+def test_saturating_strut_on_the_bump_not_worse_than_passive_on_the_lab_chain():
+    kit = "afc={position_gain=10000.0, bias_tau=1.0}"
+    sets = ["output.record=false", "sensors.profile=lab",
+            f'controllers=[{{kind="passive"}}, {{kind="pid_afc", {kit}}}, {{kind="skyhook_afc", {kit}}}]']
+    r = simulate(load_scenario(os.path.join(SEED, "headline_hydraulic_bump_4cm.toml"), sets))
+    p = r.runs["passive"].timeseries
+    for name in ("pid_afc", "skyhook_afc"):
+        ts = r.runs[name].timeseries
+        for key in ("body_acc", "z_s"):
+            assert _rms(ts[key]) < _rms(p[key]), (name, key)
