@@ -217,11 +217,6 @@ class RigTask(control.Task):
         return self._inv_half
 
     # ---- trace -------------------------------------------------------------
-    @property
-    def n_rows(self) -> int:
-        """Rows of the trace stored so far."""
-        return self._k + 1
-
     def last_row(self) -> dict[str, float]:
         """The last stored trace row by field name (``rig.physics.TRACE_ROW``)."""
         return dict(zip(TRACE_ROW, (float(v) for v in self.trace[self._k])))

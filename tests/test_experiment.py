@@ -57,15 +57,7 @@ def test_saturating_strut_on_the_bump_not_worse_than_passive():
     """The hydraulic strut saturates on the 50 ms edges (1.5 m/s against 1.0 m/s of
     valve flow); AFC cancels the spring, so without an outer position loop the
     body floats off after the edge (pid_afc: body displacement -112 %)."""
-    sets = ["output.record=false",
-            'controllers=[{kind="passive"}, {kind="pid_afc", afc={position_gain=3000.0}}, '
-            '{kind="skyhook_afc", afc={position_gain=3000.0}}]']
-    r = simulate(load_scenario(os.path.join(SEED, "headline_hydraulic_bump_4cm.toml"), sets))
-    p = r.runs["passive"].timeseries
-    for name in ("pid_afc", "skyhook_afc"):
-        ts = r.runs[name].timeseries
-        for key in ("body_acc", "z_s"):
-            assert _rms(ts[key]) < _rms(p[key]), (name, key)
+    _assert_afc_on_the_bump_not_worse_than_passive("afc={position_gain=3000.0}", [])
 
 
 @pytest.mark.slow
@@ -75,10 +67,16 @@ def test_saturating_strut_on_the_bump_not_worse_than_passive():
     "saturated valve transmits the edge whatever the command: body acceleration pid_afc -10.7 %, "
     "skyhook_afc -2.8 % vs passive (a zero-force demand alone is 16 % worse than passive)"))
 def test_saturating_strut_on_the_bump_not_worse_than_passive_on_the_lab_chain():
-    kit = "afc={position_gain=10000.0, bias_tau=1.0}"
-    sets = ["output.record=false", "sensors.profile=lab",
-            f'controllers=[{{kind="passive"}}, {{kind="pid_afc", {kit}}}, {{kind="skyhook_afc", {kit}}}]']
-    r = simulate(load_scenario(os.path.join(SEED, "headline_hydraulic_bump_4cm.toml"), sets))
+    _assert_afc_on_the_bump_not_worse_than_passive("afc={position_gain=10000.0, bias_tau=1.0}",
+                                                    ["sensors.profile=lab"])
+
+
+def _assert_afc_on_the_bump_not_worse_than_passive(afc_table: str, sets: list[str]):
+    """pid_afc and skyhook_afc with ``afc_table`` on the shipped 4 cm bump: RMS body
+    acceleration and displacement below passive's."""
+    runs = f'controllers=[{{kind="passive"}}, {{kind="pid_afc", {afc_table}}}, {{kind="skyhook_afc", {afc_table}}}]'
+    r = simulate(load_scenario(os.path.join(SEED, "headline_hydraulic_bump_4cm.toml"),
+                               ["output.record=false", *sets, runs]))
     p = r.runs["passive"].timeseries
     for name in ("pid_afc", "skyhook_afc"):
         ts = r.runs[name].timeseries
