@@ -16,7 +16,15 @@ from ..scenario import apply_overrides
 from ..tomlio import read_toml
 
 __all__ = ["validation_messages", "one_line", "read_study", "add_study_arguments", "progress_log",
-           "manifest_base"]
+           "manifest_base", "unique_keys"]
+
+
+def unique_keys(items) -> None:
+    """Refuse a list of tuned variables that names one ``key`` twice (a field validator's check)."""
+    keys = [x.key for x in items]
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise ValueError(f"keys must be unique: {dup} repeated")
 
 
 def validation_messages(exc: ValidationError, source: str) -> list[str]:

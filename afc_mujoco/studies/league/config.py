@@ -21,7 +21,7 @@ from ...metrics import METRIC_KEYS
 from ...scenario import apply_overrides, parse_scenario
 from ...strict import Strict
 from ...tomlio import toml_value
-from ..common import read_study
+from ..common import read_study, unique_keys
 
 __all__ = ["LIMIT_METRICS", "SCORE_METRICS", "Gain", "Scheme", "RoadCase", "Plant", "Tuning", "Claim",
            "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL"]
@@ -85,10 +85,7 @@ class Scheme(Strict):
     @field_validator("tune")
     @classmethod
     def _unique(cls, v):
-        keys = [g.key for g in v]
-        dup = sorted({k for k in keys if keys.count(k) > 1})
-        if dup:
-            raise ValueError(f"keys must be unique: {dup} repeated")
+        unique_keys(v)
         return v
 
     @property

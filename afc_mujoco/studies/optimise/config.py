@@ -20,7 +20,7 @@ from ...metrics import METRIC_KEYS
 from ...scenario import apply_overrides, parse_scenario
 from ...strict import Strict
 from ...tomlio import read_toml, toml_value
-from ..common import read_study
+from ..common import read_study, unique_keys
 
 __all__ = ["OBJECTIVE_METRICS", "Variable", "ChoiceConfig", "OptimiseStudy", "EvalJob", "LoadedStudy",
            "load_optimise_study", "match_run"]
@@ -109,10 +109,7 @@ class OptimiseStudy(Strict):
     @field_validator("variables")
     @classmethod
     def _unique(cls, v):
-        keys = [x.key for x in v]
-        dup = sorted({k for k in keys if keys.count(k) > 1})
-        if dup:
-            raise ValueError(f"keys must be unique: {dup} repeated")
+        unique_keys(v)
         return v
 
 
