@@ -77,14 +77,19 @@ def make_run_controller(sc, ctrl_cfg):
     return make_controller(ctrl_cfg.kind, ctrl_cfg.model_dump(exclude={"kind", "name"}), controller_context(sc))
 
 
+def _designed_key(sc, ctrl_cfg) -> tuple:
+    return ("designed", str(_mjcf(sc)), sc.rig.set_name(), sc.sim.control_timestep, ctrl_cfg.model_dump_json())
+
+
 def check_controllers(sc) -> list[str]:
     """Build every controller once (their designs run here: LQR, H-infinity,
     shapers, weight files); one line per controller that cannot be built,
-    naming ``controllers.<i>``."""
+    naming ``controllers.<i>``.  Each built controller, never stepped, is kept
+    for the scenario's first run of it, so a design is not made twice."""
     errors = []
     for i, cfg in enumerate(sc.controllers):
         try:
-            make_run_controller(sc, cfg)
+            _cache(sc)[_designed_key(sc, cfg)] = make_run_controller(sc, cfg)
         except (ValueError, OSError, ArithmeticError) as exc:
             errors.append(f"controllers.{i} ({cfg.name or cfg.kind}): {exc}")
     return errors
@@ -100,7 +105,10 @@ def run_parts(sc, ctrl_cfg, force_loop=None, make_adapter=actuation.make_adapter
     else:
         adapter = actuation.NoStrut()
     model = plant_model(sc, adapter, _structure(sc, cls.needs_actuator))
-    controller = make_run_controller(sc, ctrl_cfg)
+    # The controller validation built (once), else a new one: a run never gets a stepped one.
+    controller = _cache(sc).pop(_designed_key(sc, ctrl_cfg), None)
+    if controller is None:
+        controller = make_run_controller(sc, ctrl_cfg)
     loop = None
     if isinstance(adapter, actuation.ModelStrut):
         loop = force_loop(adapter.model) if force_loop is not None else \

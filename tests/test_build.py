@@ -79,3 +79,24 @@ def test_old_rig_params_key_is_accepted_with_a_note():
     assert sc.notes == ["old.toml: note: rig.params is now called rig.param_set"]
     with pytest.raises(Exception, match="rig.param_set only"):
         parse_scenario({**raw, "rig": {"params": "utm_rig", "param_set": "utm_rig"}}, source="old.toml")
+
+
+def test_each_controller_is_designed_once_per_scenario(monkeypatch):
+    """Validation designs the controllers; the first simulate uses those (never
+    stepped) instances, a second simulate designs new ones."""
+    from afc_mujoco import controllers
+    built = []
+    real = controllers.make_controller
+
+    def counting(kind, params, context):
+        built.append(kind)
+        return real(kind, params, context)
+
+    monkeypatch.setattr(build, "make_controller", counting)
+    sc = load_scenario(HEADLINE, overrides=["duration=0.05"])
+    assert len(built) == len(sc.controllers)
+    first = simulate(sc)
+    assert len(built) == len(sc.controllers)
+    second = simulate(sc)
+    assert len(built) == 2 * len(sc.controllers)
+    assert {k: r.metrics for k, r in first.runs.items()} == {k: r.metrics for k, r in second.runs.items()}
