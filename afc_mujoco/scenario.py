@@ -51,10 +51,8 @@ MAX_NAME = 100
 MAX_ROAD_DISPLACEMENT = 0.5
 
 
-_Strict = Strict
 
-
-class SimConfig(_Strict):
+class SimConfig(Strict):
     """Integration and control timing."""
 
     timestep: PositiveFloat = Field(1e-3, le=0.1, description="physics timestep h [s]")
@@ -77,7 +75,7 @@ class SimConfig(_Strict):
         return int(round(self.control_timestep / self.timestep))
 
 
-class RigConfig(_Strict):
+class RigConfig(Strict):
     """The rig: an MJCF scene, a named parameter set and per-parameter overrides."""
 
     mjcf: str = Field("rig.xml", description="scene file: relative to the scenario, or shipped in mjcf/")
@@ -98,7 +96,7 @@ class RigConfig(_Strict):
         return {k: getattr(self, k) for k in PARAM_NAMES if getattr(self, k) is not None}
 
 
-class ActuatorConfig(_Strict):
+class ActuatorConfig(Strict):
     """The strut of every non-passive run.
 
     ``ideal``: force = command (optionally lagged by tau).  The models of the
@@ -142,7 +140,7 @@ class ActuatorConfig(_Strict):
         return {"param_set": self.param_set, "params": dict(self.params)}
 
 
-class OutputConfig(_Strict):
+class OutputConfig(Strict):
     record: bool = Field(True, description="write recording.rrd (rerun)")
     timeseries: Literal["csv", "parquet"] = Field("csv", description="timeseries file format")
     figures: bool = Field(True, description="write PNG figures of the four responses")
@@ -163,7 +161,7 @@ def _road_model(kind: str, cls) -> type[BaseModel]:
             f.default_factory() if f.default_factory is not dataclasses.MISSING else ...)
         desc = (f.metadata or {}).get("doc") if f.metadata else None
         fields[f.name] = (hints.get(f.name, Any), Field(default, description=desc))
-    model = create_model(f"Road_{kind}", __base__=_Strict, __doc__=(cls.__doc__ or "").strip(), **fields)
+    model = create_model(f"Road_{kind}", __base__=Strict, __doc__=(cls.__doc__ or "").strip(), **fields)
     return model
 
 
@@ -179,7 +177,7 @@ globals().update({m.__name__: m for m in (*_ROAD_MODELS.values(), *_CONTROLLER_M
 ControllerConfig = plugins.controller_union()
 
 
-class Scenario(_Strict):
+class Scenario(Strict):
     """A complete, validated scenario."""
 
     name: str = Field(..., pattern=NAME_PATTERN, max_length=MAX_NAME, description="also the default output folder runs/<name>/")

@@ -61,10 +61,8 @@ __all__ = ["ChannelConfig", "ForceChannelConfig", "SensorsConfig", "DAQConfig", 
 #: The observed channels, in the order noise is drawn (the rig's sensors).
 CHANNELS = SENSORS
 
-_Strict = Strict
 
-
-class ChannelConfig(_Strict):
+class ChannelConfig(Strict):
     bias: float = Field(0.0, description="constant offset [unit of the channel]")
     drift: float = Field(0.0, description="offset drift rate: offset = bias + drift*t [unit/s]")
     noise_std: float = Field(0.0, ge=0, description="white noise std per sample [unit]")
@@ -87,7 +85,7 @@ class ForceChannelConfig(ChannelConfig):
     pressure_drift: tuple[float, float] = Field((0.0, 0.0), description="pressure transducers a, b: offset drift rates [Pa/s]")
 
 
-class SensorsConfig(_Strict):
+class SensorsConfig(Strict):
     """Per-channel sensor models (units: m/s^2, m, N), optionally from a named profile."""
 
     profile: Literal["ideal", "lab"] = Field("ideal", description="defaults of every key not given: ideal (exact) or lab (the seed's ch. 7 rig)")
@@ -121,7 +119,7 @@ class SensorsConfig(_Strict):
         return all(getattr(self, c).ideal for c in CHANNELS) and self.f_act.source == "load_cell"
 
 
-class DAQConfig(_Strict):
+class DAQConfig(Strict):
     bits: int = Field(0, ge=0, le=32, description="A/D and D/A resolution [bits] (0 = ideal; the seed's card: 12)")
     dac_range: Optional[float] = Field(None, gt=0, description="D/A full scale +/- [command unit] (default: the actuator's command range)")
     anti_alias: Optional[float] = Field(None, gt=0, description="anti-alias filter ahead of the A/D: 2nd-order Butterworth corner [Hz]")
