@@ -130,7 +130,10 @@ class NoStrut:
     def pressure_force(self, physics):
         return None
 
-    command_range = 0.0
+    #: No strut: the command drives nothing, so a D/A converter has nothing to
+    #: clip or round (``SensorModel.dac`` passes it through).  Never 0: a zero
+    #: full scale would clamp every command to nothing.
+    command_range = math.inf
 
 
 class IdealForce:
@@ -145,7 +148,11 @@ class IdealForce:
             raise ValueError(f"actuator.tau must be >= 0 [s], got {tau!r}")
         self.tau = float(tau)
         self.lost = False
-        self.command_range = 0.0  # no natural D/A range: give [daq] dac_range
+        #: The D/A full scale [N] of a force command: the ideal strut has none
+        #: of its own, so a scenario with a D/A converter (``[daq] bits``) must
+        #: give ``[daq] dac_range`` (validation refuses it otherwise) and
+        #: ``SensorModel.dac`` refuses a converter without one.
+        self.command_range = None
 
     def spec_hook(self, spec):
         a = spec.actuator(self.names.strut)

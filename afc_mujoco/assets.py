@@ -7,10 +7,13 @@ the repository; in an installed wheel they are package data
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 from pathlib import Path
 
 __all__ = ["mjcf_dir", "scenarios_dir", "data_dir", "resolve_mjcf", "resolve_named", "shipped_scenarios",
-           "shipped_studies"]
+           "shipped_studies", "file_problem", "file_refusal"]
 
 _REPO = Path(__file__).resolve().parent.parent
 
@@ -44,9 +47,39 @@ def resolve_mjcf(name: str | Path, relative_to: Path | None = None) -> Path:
     p = Path(name)
     if p.is_absolute():
         return p
-    if relative_to is not None and (relative_to / p).is_file():
+    # anything of that name next to the scenario is the one meant (a link loop or a folder there
+    # is reported as what it is, not replaced by a shipped file)
+    if relative_to is not None and os.path.lexists(relative_to / p):
         return relative_to / p
     return mjcf_dir() / p
+
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def file_problem(path: str | Path) -> str | None:
+    """None when ``path`` is a regular file (through links), else what it is, one line ending in the
+    path: ``file not found: P``, ``a dangling link (to T): P``, ``a link loop: P``, ``not a regular
+    file (a directory): P``, ``unreadable (Permission denied): P``."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        if os.path.islink(path):
+            return f"a dangling link (to {os.readlink(path)}): {path}"
+        return f"file not found: {path}"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return f"a link loop (too many levels of symbolic links): {path}"
+        if exc.errno == errno.ENOTDIR:
+            return f"file not found (a part of the path is not a folder): {path}"
+        return f"unreadable ({exc.strerror or exc}): {path}"
+    except ValueError as exc:   # e.g. an embedded NUL
+        return f"not a usable path ({exc}): {path!r}"
+    if stat.S_ISREG(st.st_mode):
+        return None
+    kind = next((name for test, name in _KINDS if test(st.st_mode)), "not a file")
+    return f"not a regular file ({kind}): {path}"
 
 
 #: Folders of scenarios/ that hold study files (sweeps, identification,
@@ -80,3 +113,13 @@ def shipped_studies(folder: str) -> list[Path]:
     """Shipped study files of one kind ("sweeps" or "studies"), sorted (the
     scenarios they use, in their ``data/`` subfolder, are not studies)."""
     return sorted((scenarios_dir() / folder).glob("*.toml"))
+
+
+def file_refusal(path: str | Path, what: str) -> str | None:
+    """None for a regular file, else one line on what ``path`` is, for a file the scenario names as
+    ``what`` ("MJCF"): ``MJCF file not found: P``, ``the MJCF is a link loop (...): P``, ``the MJCF is
+    not a regular file (a character device): /dev/zero``."""
+    problem = file_problem(path)
+    if problem is None:
+        return None
+    return f"{what} {problem}" if problem.startswith("file not found") else f"the {what} is {problem}"

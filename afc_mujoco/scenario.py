@@ -346,8 +346,9 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     sc._base_dir = base_dir
     sc._notes = notes
     mjcf = assets.resolve_mjcf(sc.rig.mjcf, base_dir)
-    if not mjcf.is_file():
-        errors.append(f"{source}: rig.mjcf: MJCF file not found: {mjcf}")
+    problem = assets.file_refusal(mjcf, "MJCF")
+    if problem is not None:
+        errors.append(f"{source}: rig.mjcf: {problem}")
     if sc.rig.half_car:
         errors += [f"{source}: {e}" for e in half_car_errors(sc, mjcf)]
     elif sc.rig.param_set != "mjcf" and sc.rig.param_set not in _rig.param_sets():
@@ -357,8 +358,8 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         try:  # the passive run reuses this compiled model
             build.validate_rig(sc)
             errors += [f"{source}: {e}" for e in payload_errors(sc.faults, build.nominal_rig(sc).sprung_mass)]
-        except _rig.RigError as exc:
-            errors.append(f"{source}: rig.mjcf: {exc}")
+        except _rig.RigError as exc:   # a parameter's problem names the parameter (rig.mjcf: the file's)
+            errors.append(f"{source}: {rig_blame(exc, sc.rig.overrides(), sc.rig.set_name())}: {exc}")
     try:
         road = roads.make_road(sc.road.kind, _road_params(sc, base_dir), seed=sc.road_seed())
     except (ValueError, OSError) as exc:
@@ -373,6 +374,7 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         elif np.max(np.abs(z)) > MAX_ROAD_DISPLACEMENT:
             errors.append(f"{source}: road: the profile reaches {np.max(np.abs(z)):.3g} m; the rig's piston "
                           f"moves at most {MAX_ROAD_DISPLACEMENT} m")
+    model = None
     if sc.actuator.dynamic:
         try:
             model = actuators.load(sc.actuator.kind, sc.actuator.param_set, **sc.actuator.params)
@@ -388,6 +390,8 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
     elif "force_loop" in sc.model_fields_set:
         errors.append(f"{source}: force_loop: applies to the dynamic actuator models "
                       f"({', '.join(ActuatorConfig.DYNAMIC)}) only; the {sc.actuator.kind} actuator has no force loop")
+    if not sc.rig.half_car:  # (the half car refuses every sensor and converter model)
+        errors += [f"{source}: {e}" for e in measurement_errors(sc, raw, model)]
     supply = getattr(actuators.MODELS.get(sc.actuator.kind), "supply_pressure_param", None)
     for i, f in enumerate(sc.faults):
         if f.kind == "supply_pressure" and supply is None:
@@ -399,6 +403,96 @@ def parse_scenario(raw: dict, source: str = "<scenario>", base_dir: Path | None 
         raise ScenarioError(errors)
     sc._source = source
     return sc
+
+
+def rig_blame(exc, overrides: dict, set_name: str | None, load_set=None) -> str:
+    """The scenario key a rig error names: ``rig.<parameter>`` for a parameter's (or a derived
+    quantity's, the overridden parameter furthest from the set's value), else ``rig.mjcf``.
+    load_set: the parameter set loader (default the quarter car's)."""
+    from .rig.model import blamed_key, load_param_set
+    try:
+        nominal = (load_set or load_param_set)(set_name) if set_name else {}
+    except ValueError:
+        nominal = {}
+    return blamed_key(exc, overrides, nominal)
+
+
+def _chambered() -> list[str]:
+    """The actuator kinds whose default model has chamber pressures (``pressure_force`` not None)."""
+    out = []
+    for kind in ActuatorConfig.DYNAMIC:
+        try:
+            m = actuators.load(kind)
+            if m.pressure_force(m.initial_state(0.0)) is not None:
+                out.append(kind)
+        except Exception:  # noqa: BLE001  (a message helper: a model that cannot load is not listed)
+            pass
+    return out
+
+
+def measurement_errors(sc: Scenario, raw: dict, model=None) -> list[str]:
+    """Sensor and converter options that cannot act on this scenario, one line each naming the key
+    (``sensors.profile`` when the value is the profile's default, not the file's):
+
+    * a D/A converter (``daq.bits``) on the ideal strut without ``daq.dac_range``: the ideal strut's
+      command is a force with no full scale of its own, so the converter's range must be stated
+      [N]; a run without a strut (passive) has nothing to convert, so only a scenario with a run
+      that drives the strut needs it;
+    * ``daq.latency`` not shorter than the run (the first command would act after the run ends), or
+      above 0 but rounding to no physics step (the latency is realised on the physics grid);
+    * ``daq.anti_alias`` at or above half the physics rate 1 / (2 sim.timestep): the analogue filters
+      run on the physics grid, which carries nothing above that, so the filter would be dropped (a
+      corner between the sample rate's and the physics rate's Nyquist limits acts and is kept);
+    * ``sensors.f_act.source = "pressure"`` on an actuator without chamber pressures (the ideal
+      strut, or a model whose ``pressure_force`` is None): there is no pressure to read.
+
+    model: the dynamic actuator model (None for the ideal strut or when it did not load)."""
+    from .sensor_profiles import profile_daq
+    errors = []
+    profile = sc.sensors.profile
+    daq = profile_daq(profile, sc.daq)
+    given = sc.daq.model_fields_set
+
+    def key(name: str) -> str:
+        return f"daq.{name}" if name in given else "sensors.profile"
+
+    drives = any(CONTROLLERS[c.kind].needs_actuator for c in sc.controllers)
+    if daq.bits and daq.dac_range is None and not sc.actuator.dynamic and drives:
+        what = (f"daq.bits: {daq.bits} bits put" if "bits" in given
+                else f'sensors.profile: "{profile}" sets daq.bits = {daq.bits}, which puts')
+        errors.append(f"{what} a D/A converter on the strut command, and the ideal strut has no full scale of its "
+                      "own (its command is a force): give daq.dac_range [N], the largest force the converter "
+                      "can command")
+    h = sc.sim.timestep
+    if daq.latency > 0:
+        steps = int(round(daq.latency / h))
+        n_phys = sc.n_control_steps * sc.sim.n_sub_steps
+        realised = "" if steps * h == daq.latency else f" (realised as {steps * h:g} s on the physics grid)"
+        if steps >= n_phys:
+            errors.append(f"{key('latency')}: a latency of {daq.latency:g} s{realised} is not shorter than the run "
+                          f"(duration = {sc.duration:g} s): no command would reach the strut before the run ends")
+        elif steps == 0:
+            errors.append(f"{key('latency')}: a latency of {daq.latency:g} s rounds to no delay: it is realised in "
+                          f"whole physics steps (sim.timestep = {h:g} s); give 0 or more than {h / 2:g} s")
+    nyquist = 0.5 / h
+    if daq.anti_alias is not None and daq.anti_alias >= nyquist:
+        errors.append(f"{key('anti_alias')}: a corner of {daq.anti_alias:g} Hz is not below half the physics rate "
+                      f"(1 / (2 sim.timestep) = {nyquist:g} Hz): the filter runs on the physics grid, which "
+                      f"carries nothing above that, so it would not act (the samples' Nyquist limit is "
+                      f"{0.5 / sc.sim.control_timestep:g} Hz)")
+    if sc.sensors.f_act.source == "pressure":
+        chambers = model is not None and model.pressure_force(model.initial_state(0.0)) is not None
+        if not chambers and (sc.actuator.dynamic is False or model is not None):
+            f_act = ((raw.get("sensors") or {}).get("f_act") if isinstance(raw.get("sensors"), dict) else None)
+            explicit = isinstance(f_act, dict) and "source" in f_act
+            if explicit:
+                what, fix = 'sensors.f_act.source: "pressure"', 'use source = "load_cell" or'
+            else:
+                what = f'sensors.profile: "{profile}" sets sensors.f_act.source = "pressure", which'
+                fix = 'set sensors.f_act.source = "load_cell" or use'
+            errors.append(f"{what} reads the strut force from chamber pressures, and the {sc.actuator.kind} "
+                          f"actuator has none: {fix} an actuator with chambers ({', '.join(_chambered())})")
+    return errors
 
 
 def _road_params(sc: Scenario, base_dir: Path | None) -> dict:

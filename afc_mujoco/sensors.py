@@ -29,14 +29,20 @@ the reading, as on a real rig).
 Computation latency (``[daq] latency`` [s]): the command computed from the
 sample at t_k acts from t_k + latency (a whole number of control periods, a
 fraction of one, or both), realised on the physics grid: rounded to the
-nearest physics step.  Until then the previous command is held.
+nearest physics step.  Until then the previous command is held.  Validation
+refuses a latency that rounds to no step, or that is not shorter than the run
+(no command would act), an anti-alias corner at or above half the physics rate
+(the grid carries nothing there: it would be dropped), and a pressure-sourced
+strut force on an actuator without chambers (the ideal strut).
 
 A named profile (``[sensors] profile = "lab"``, :mod:`afc_mujoco.sensor_profiles`)
 supplies defaults for every key a scenario leaves out.
 
 The command goes out through the D/A converter: rounded to
 2·dac_range / 2^bits and clipped to ±dac_range (default: the actuator's
-command range).  Noise comes from a ``numpy.random.Generator`` seeded by the
+command range -- a valve's current or voltage range; the ideal strut, whose
+command is a force, has none, so with ``bits`` it needs ``dac_range`` [N],
+the largest force the converter can command: validation refuses it without).  Noise comes from a ``numpy.random.Generator`` seeded by the
 scenario's seed, the same stream for every run of a scenario (common random
 numbers: controllers are compared on the same noise).
 """
@@ -121,10 +127,13 @@ class SensorsConfig(Strict):
 
 class DAQConfig(Strict):
     bits: int = Field(0, ge=0, le=32, description="A/D and D/A resolution [bits] (0 = ideal; the seed's card: 12)")
-    dac_range: Optional[float] = Field(None, gt=0, description="D/A full scale +/- [command unit] (default: the actuator's command range)")
-    anti_alias: Optional[float] = Field(None, gt=0, description="anti-alias filter ahead of the A/D: 2nd-order Butterworth corner [Hz]")
+    dac_range: Optional[float] = Field(None, gt=0, description="D/A full scale +/- [command unit] (default: the actuator's "
+                                       "command range; the ideal strut has none: required [N] with bits)")
+    anti_alias: Optional[float] = Field(None, gt=0, description="anti-alias filter ahead of the A/D: 2nd-order Butterworth "
+                                        "corner [Hz], below half the physics rate 1/(2 sim.timestep)")
     anti_alias_ratio: Optional[float] = Field(None, gt=0, lt=0.5, description="anti-alias corner as a fraction of the sample rate [-] (when anti_alias is not given)")
-    latency: float = Field(0.0, ge=0, description="computation latency: the command from the sample at t_k acts from t_k + latency [s]")
+    latency: float = Field(0.0, ge=0, description="computation latency: the command from the sample at t_k acts from "
+                           "t_k + latency [s], rounded to the physics step; shorter than the run")
 
     @property
     def ideal(self) -> bool:
@@ -256,10 +265,21 @@ class SensorModel:
             obs[name] = x
         return obs
 
-    def dac(self, u: float, command_range: float) -> float:
-        """The command after the D/A converter."""
+    def dac(self, u: float, command_range: float | None) -> float:
+        """The command after the D/A converter: clipped to +-r and rounded to 2 r / 2^bits, r =
+        ``[daq] dac_range``, else the actuator's ``command_range`` [command unit].
+
+        ``command_range`` infinite: no strut (the passive run), the command drives nothing and
+        passes as is.  None or not > 0 (the ideal strut, which has no full scale of its own,
+        without a ``dac_range``): ValueError -- a converter without a full scale would clamp
+        every command to 0 (validation refuses such a scenario first)."""
         if not self.daq.bits:
             return u
         r = self.daq.dac_range or command_range
+        if r == math.inf:
+            return u
+        if r is None or not r > 0:
+            raise ValueError(f"daq.bits = {self.daq.bits}: the D/A converter needs a full scale > 0 and the "
+                             f"actuator has none (command range {command_range!r}): give daq.dac_range")
         u = r if u > r else (-r if u < -r else u)
         return quantise(u, 2.0 * r / 2 ** self.daq.bits)

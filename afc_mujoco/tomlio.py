@@ -63,7 +63,7 @@ def nesting_depth(value, limit: int = MAX_DEPTH) -> int:
 def read_toml(path: Path) -> dict:
     """Parse a TOML file; raises ScenarioError naming the file."""
     path = Path(path)
-    if not path.exists():
+    if not os.path.lexists(path):      # (a link loop or a dangling link exists: said below as what it is)
         raise ScenarioError([f"{path}: file not found"])
     try:
         data = read_regular(path, MAX_TOML_BYTES, "scenario or study file")

@@ -10,7 +10,14 @@ observes exact readings at the control rate.
 
 from __future__ import annotations
 
-__all__ = ["half_car_errors"]
+import math
+
+__all__ = ["half_car_errors", "SPEED_RTOL"]
+
+#: Relative tolerance [-] within which ``rig.speed`` and ``road.speed`` agree: far above rounding
+#: (a speed written twice, or computed, differs in its last digits, ~1e-16) and far below any change
+#: of speed a study means; rig.speed is the one used.
+SPEED_RTOL = 1e-9
 
 
 def half_car_errors(sc, mjcf) -> list[str]:
@@ -28,14 +35,18 @@ def half_car_errors(sc, mjcf) -> list[str]:
     if sc.output.trace == "physics":
         errors.append('output.trace: the half car records at the control rate; use trace = "control"')
     road_speed = getattr(sc.road, "speed", None)
-    if sc.rig.speed is not None and "speed" in sc.road.model_fields_set and road_speed is not None \
-            and abs(road_speed - sc.rig.speed) > 1e-12 * sc.rig.speed:
-        errors.append(f"rig.speed ({sc.rig.speed:g} m/s) and road.speed ({road_speed:g} m/s) must agree "
-                      f"(give one of them)")
-    try:
-        sc.rig.forward_speed(sc.road)
-    except ValueError as exc:
-        errors.append(str(exc))
+    given = "speed" in sc.road.model_fields_set and road_speed is not None
+    if given and not (isinstance(road_speed, (int, float)) and math.isfinite(road_speed) and road_speed > 0):
+        # the sign first: rig.speed replaces the road's, so the road never checks its own
+        errors.append(f"road.speed: must be a finite speed > 0 [m/s], got {road_speed!r}")
+    elif sc.rig.speed is not None and given and not math.isclose(road_speed, sc.rig.speed, rel_tol=SPEED_RTOL):
+        errors.append(f"road.speed: {road_speed:.12g} m/s and rig.speed {sc.rig.speed:.12g} m/s must agree (to a "
+                      f"relative {SPEED_RTOL:g}; give one of them)")
+    else:
+        try:
+            sc.rig.forward_speed(sc.road)
+        except ValueError as exc:
+            errors.append(str(exc))
     if sc.rig.param_set != "mjcf" and sc.rig.param_set not in _model.param_sets():
         errors.append(f"rig.param_set: unknown half-car parameter set {sc.rig.param_set!r}; known: "
                       f"{', '.join(_model.param_sets())}, or \"mjcf\"")
@@ -45,8 +56,9 @@ def half_car_errors(sc, mjcf) -> list[str]:
     try:
         nominal_half_car(sc)
         half_car_model(sc, corner_adapters(sc, False), ("none",))  # the passive run reuses it
-    except RigError as exc:
-        errors.append(f"rig.mjcf: {exc}")
+    except RigError as exc:   # a parameter's problem names the parameter (rig.mjcf: the file's)
+        from ..scenario import rig_blame
+        errors.append(f"{rig_blame(exc, sc.rig.overrides(), sc.rig.set_name(), _model.load_param_set)}: {exc}")
         return errors
     if errors:
         return errors

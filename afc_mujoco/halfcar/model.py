@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from .. import assets
-from ..rig.model import RigError, load_spec, set_options
+from ..rig.model import RigError, RigParamError, check_static_deflection, load_spec, set_options
 from .contract import BODY, CORNERS, HEAVE, PARAM_NAMES, PITCH, HalfCarParams, corner_name
 
 __all__ = ["param_sets", "load_param_set", "compile_half_car", "params_from_model", "REQUIRED_ELEMENTS",
@@ -81,12 +81,12 @@ def _check(key: str, value) -> None:
     if key not in PARAM_NAMES:
         raise RigError(f"unknown half-car parameter {key!r}; allowed: {', '.join(PARAM_NAMES)}")
     if not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise RigError(f"{key} must be a finite number, got {value!r}")
+        raise RigParamError(f"{key} must be a finite number, got {value!r}", [key])
     if key.endswith(("_b_s", "_k_s")):
         if value < 0:
-            raise RigError(f"{key} must be >= 0, got {value!r}")
+            raise RigParamError(f"{key} must be >= 0, got {value!r}", [key])
     elif value <= 0:
-        raise RigError(f"{key} must be > 0, got {value!r}")
+        raise RigParamError(f"{key} must be > 0, got {value!r}", [key])
 
 
 def _apply(spec: mujoco.MjSpec, params: Mapping[str, float]) -> None:
@@ -175,11 +175,20 @@ def _set_equilibrium(model: mujoco.MjModel) -> None:
     for c in CORNERS:
         share = p.static_share(c)
         s, t = model.tendon(corner_name(c, "suspension")).id, model.tendon(corner_name(c, "tyre")).id
-        k_s = model.tendon_stiffness[s]
+        k_s, k_t = float(model.tendon_stiffness[s]), float(model.tendon_stiffness[t])
+        m_u = getattr(p, f"{c}_unsprung_mass")
+        # Bounded as the quarter car's (rig.model.MAX_STATIC_DEFLECTION): the model is edited after
+        # compiling, so nothing else would stop a rest length of 1e25 m (or past the tyre's dead band).
+        lever = "b / (a + b)" if c == "front" else "a / (a + b)"   # the corner's share of the body
+        shared = f"m = {p.sprung_mass:.4g} kg, a = {p.a:.4g} m, b = {p.b:.4g} m"
         if k_s > 0:
-            model.tendon_lengthspring[s] = share * g / k_s
-        model.tendon_lengthspring[t] = [(share + getattr(p, f"{c}_unsprung_mass")) * g / model.tendon_stiffness[t],
-                                        1000.0]
+            model.tendon_lengthspring[s] = check_static_deflection(
+                f"{c} suspension", share * g, k_s, f"m {lever} g / k_s", f"{shared}, {c}_k_s = {k_s:.4g} N/m",
+                ("sprung_mass", "a", "b", f"{c}_k_s"))
+        model.tendon_lengthspring[t] = [check_static_deflection(
+            f"{c} tyre", (share + m_u) * g, k_t, f"(m {lever} + m_u) g / k_t",
+            f"{shared}, {c}_unsprung_mass = {m_u:.4g} kg, {c}_k_t = {k_t:.4g} N/m",
+            ("sprung_mass", "a", "b", f"{c}_unsprung_mass", f"{c}_k_t")), 1000.0]
 
 
 def compile_half_car(mjcf: str | Path | None = None, param_set: str | None = DEFAULT_SET,

@@ -10,7 +10,10 @@ Named parameters (SI): ``sprung_mass`` [kg], ``unsprung_mass`` [kg], ``k_s``
 
 The spring rest lengths are derived when the model loads so that qpos = 0 is the
 loaded static equilibrium: suspension ``L0 = m_s g / k_s`` (the spring carries
-the body), tyre ``L0 = (m_s + m_u) g / k_t`` (the tyre carries both).
+the body), tyre ``L0 = (m_s + m_u) g / k_t`` (the tyre carries both).  Each is
+bounded by :data:`MAX_STATIC_DEFLECTION` (10 m): a mass or stiffness beyond any
+car is refused naming the parameter (:class:`RigParamError`), not by MuJoCo's
+compiler.
 """
 
 from __future__ import annotations
@@ -27,11 +30,57 @@ from .. import assets
 from .contract import (BODY, PARAM_NAMES, PISTON, REQUIRED_ELEMENTS, ROAD_DRIVE, STRUT, SUSPENSION,
                        TYRE, WHEEL)
 
-__all__ = ["RigError", "param_sets", "load_param_set", "load_spec", "set_options", "build_spec", "set_equilibrium",
+__all__ = ["RigError", "RigParamError", "MAX_STATIC_DEFLECTION", "check_static_deflection", "blamed_key",
+           "param_sets", "load_param_set", "load_spec", "set_options", "build_spec", "set_equilibrium",
            "compile_rig"]
 
 class RigError(ValueError):
     """The MJCF or a rig parameter is unusable; the message names file and key."""
+
+
+class RigParamError(RigError):
+    """A named rig parameter, or a quantity derived from several, is unusable; ``keys``: the named
+    parameters it depends on (:func:`blamed_key` picks the one a scenario's message names)."""
+
+    def __init__(self, message: str, keys=()):
+        super().__init__(message)
+        self.keys = tuple(keys)
+
+
+#: Largest static deflection [m] of a suspension spring or a tyre under its load, m g / k.  A car's
+#: suspension sags ~0.1-0.3 m and its tyre ~0.01-0.03 m; ten metres is no rig (and the MJCF's
+#: spring rest lengths must stay finite and, for the tyre, inside its dead band, "L0 1000").
+MAX_STATIC_DEFLECTION = 10.0
+
+
+def check_static_deflection(what: str, load: float, k: float, formula: str, values: str, keys) -> float:
+    """The static deflection load / k [m] of a spring of stiffness k [N/m] under ``load`` [N]; a
+    :class:`RigParamError` naming ``formula`` with its ``values`` and ``keys`` when it is not a finite
+    length of at most :data:`MAX_STATIC_DEFLECTION` in size (k <= 0: infinite)."""
+    with np.errstate(all="ignore"):
+        d = float(np.float64(load) / np.float64(k)) if k > 0 else float("inf")
+    if not (np.isfinite(d) and abs(d) <= MAX_STATIC_DEFLECTION):
+        raise RigParamError(f"the {what}'s static deflection {formula} = {d:.3g} m ({values}) is beyond any "
+                            f"{what}: at most {MAX_STATIC_DEFLECTION:g} m (a car's: ~0.2 m suspension, "
+                            f"~0.02 m tyre)", keys)
+    return d
+
+
+def blamed_key(exc: RigError, overrides: Mapping[str, float], nominal: Mapping[str, float]) -> str:
+    """The scenario key to name for ``exc``: of the parameters it depends on, the overridden one
+    furthest (in ratio) from its ``nominal`` value (the parameter set's), ``rig.<key>``; ``rig.mjcf``
+    when none is overridden (the MJCF's own values) or the error is not about a parameter."""
+    keys = [k for k in getattr(exc, "keys", ()) if k in overrides]
+    if not keys:
+        return "rig.mjcf"
+
+    def distance(k):
+        v, n = overrides[k], nominal.get(k)
+        try:
+            return abs(np.log(abs(v) / abs(n))) if v and n else float("inf")
+        except (TypeError, ValueError, ZeroDivisionError):
+            return float("inf")
+    return f"rig.{max(keys, key=distance)}"
 
 
 def param_sets() -> list[str]:
@@ -74,21 +123,22 @@ def _mjcf_values(scene: str) -> dict[str, float]:
 def _check_param(key: str, value) -> None:
     if key == "travel_limit":
         if value is not None and not (np.isfinite(value) and value > 0):
-            raise RigError(f"travel_limit must be a positive length [m] or none, got {value!r}")
+            raise RigParamError(f"travel_limit must be a positive length [m] or none, got {value!r}", [key])
         return
     if not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise RigError(f"{key} must be a finite number, got {value!r}")
+        raise RigParamError(f"{key} must be a finite number, got {value!r}", [key])
     if key in ("sprung_mass", "unsprung_mass", "k_t") and value <= 0:
-        raise RigError(f"{key} must be > 0, got {value!r}")
+        raise RigParamError(f"{key} must be > 0, got {value!r}", [key])
     if key in ("k_s", "b_s") and value < 0:
-        raise RigError(f"{key} must be >= 0, got {value!r}")
+        raise RigParamError(f"{key} must be >= 0, got {value!r}", [key])
 
 
 def load_spec(path: Path, required, what: str) -> mujoco.MjSpec:
     """Parse a scene file; :class:`RigError` naming the file when it is missing, does not parse, or
     lacks one of the ``required`` (element kind, name) pairs (``what`` names the rig)."""
-    if not path.is_file():
-        raise RigError(f"MJCF file not found: {path}")
+    problem = assets.file_refusal(path, "MJCF")
+    if problem is not None:   # before MuJoCo opens it: a device or a FIFO would be read or waited on
+        raise RigError(problem)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # mujoco raises ValueError with the parser's text
@@ -154,11 +204,18 @@ def set_equilibrium(spec: mujoco.MjSpec) -> mujoco.MjModel:
     m_u = float(model.body_subtreemass[model.body(WHEEL).id])
     k_s = float(model.tendon_stiffness[model.tendon(SUSPENSION).id])
     k_t = float(model.tendon_stiffness[model.tendon(TYRE).id])
+    # The rest lengths are the static deflections: bounded first, so that an absurd mass or
+    # stiffness is refused by name, not by MuJoCo's compiler ("invalid springlength in tendon").
     if k_s > 0:
-        spec.tendon(SUSPENSION).springlength = [m_s * g / k_s, m_s * g / k_s]
+        d_s = check_static_deflection("suspension", m_s * g, k_s, "m_s g / k_s",
+                                      f"m_s = {m_s:.4g} kg, k_s = {k_s:.4g} N/m", ("sprung_mass", "k_s"))
+        spec.tendon(SUSPENSION).springlength = [d_s, d_s]
     # k_s = 0 (a rig without a suspension spring) cannot carry the body: the
     # equilibrium is then not at zero and the run shows the body settling.
-    spec.tendon(TYRE).springlength = [(m_s + m_u) * g / k_t, 1000.0]
+    d_t = check_static_deflection("tyre", (m_s + m_u) * g, k_t, "(m_s + m_u) g / k_t",
+                                  f"m_s = {m_s:.4g} kg, m_u = {m_u:.4g} kg, k_t = {k_t:.4g} N/m",
+                                  ("sprung_mass", "unsprung_mass", "k_t"))
+    spec.tendon(TYRE).springlength = [d_t, 1000.0]
     return spec.compile()
 
 
@@ -216,6 +273,8 @@ def compile_rig(
     set_options(spec, timestep, integrator)
     try:
         model = set_equilibrium(spec)
+    except RigParamError:
+        raise
     except ValueError as exc:
         raise RigError(f"cannot compile the rig: {exc}") from None
     return (model, spec) if return_spec else model

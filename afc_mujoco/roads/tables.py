@@ -48,8 +48,11 @@ def _spline_eval(splines, tau: Array, end: float, hold: float):
 class CsvRoad(Road):
     """Road read from a CSV file with columns ``t`` [s] and ``z_r`` [m].
 
-    Lines starting with '#' are comments; the first other line is the header;
-    further columns are ignored.  Interpolated by a quintic spline through every
+    UTF-8 (a byte-order mark is allowed).  Lines starting with '#' are comments;
+    the first other line is the header; further columns named in the header are
+    ignored, and every row has exactly the header's number of fields.  Rows closer
+    in time than the spline can resolve (``t = 1e-300`` after ``t = 0``) are
+    refused naming their line.  Interpolated by a quintic spline through every
     row with ż = z̈ = 0 at the first and last row (``make_interp_spline(k=5)``), so
     z, ż, z̈ are the spline's and the road is C² where it starts and ends; z is
     held at its last value after the file ends.  The file's first z_r must be 0
@@ -66,8 +69,9 @@ class CsvRoad(Road):
     _hold: float = _private()
 
     def _validate(self):
-        t, z = _read_csv(self.path)
-        for name, value in [("_splines", _rest_spline(t - t[0], z)), ("_t0", float(t[0])),
+        t, z, line_of = _read_csv(self.path)
+        splines = _checked_spline(self.path, t, z, line_of)
+        for name, value in [("_splines", splines), ("_t0", float(t[0])),
                             ("_end", float(t[-1] - t[0])), ("_hold", float(z[-1]))]:
             object.__setattr__(self, name, value)
 
@@ -75,14 +79,36 @@ class CsvRoad(Road):
         return _spline_eval(self._splines, t - self.start - self._t0, self._end, self._hold)
 
 
-def _read_csv(path: str) -> tuple[Array, Array]:
-    """Parse and check a road file; every error names the file and the line."""
+def _checked_spline(path: str, t: Array, z: Array, line_of: list[int]):
+    """The rest-to-rest spline through the rows, or a RoadError naming the file and the line of the
+    closest pair of rows when it is not finite: rows a few orders of magnitude closer in time than
+    the rest (``t = 1e-300`` after ``t = 0``) make the spline's system singular in floating point and
+    its slope and curvature ~ dz/dt, dz/dt^2 overflow."""
+    dt = np.diff(t)
+    i = int(np.argmin(dt))
+    where = (f"line {line_of[i + 1]}: t = {t[i + 1]:g} s is only {dt[i]:g} s after the previous row "
+             f"(line {line_of[i]}, t = {t[i]:g} s)")
+    try:
+        with np.errstate(all="ignore"):
+            splines = _rest_spline(t - t[0], z)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        splines = None
+    if splines is None or not all(np.all(np.isfinite(s.c)) for s in splines):
+        raise RoadError(f"road 'csv': {path}: {where}; the interpolating spline through rows that close "
+                        f"is not finite (its slope and curvature overflow): drop or merge those rows")
+    return splines
+
+
+def _read_csv(path: str) -> tuple[Array, Array, list[int]]:
+    """Parse and check a road file: (t [s], z_r [m], the file's line of each row); every error names
+    the file and the line.  UTF-8, with or without a byte-order mark; a row must have as many fields
+    as the header (columns other than t and z_r are named in the header and ignored)."""
     def fail(msg: str) -> RoadError:
         return RoadError(f"road 'csv': {path}: {msg}")
 
     from ..tomlio import read_regular
     try:
-        text = read_regular(path, MAX_FILE_BYTES, "road file").decode("utf-8")
+        text = read_regular(path, MAX_FILE_BYTES, "road file").decode("utf-8-sig")  # a BOM is not the header
     except OSError as exc:
         raise fail(f"cannot read: {exc.strerror or exc}") from None
     except ValueError as exc:       # not a regular file, too large, not UTF-8
@@ -106,10 +132,12 @@ def _read_csv(path: str) -> tuple[Array, Array]:
         raise fail(f"line {header_line}: missing column(s) {', '.join(repr(c) for c in missing)}; "
                    f"the header has {names}")
     it, iz = names.index("t"), names.index("z_r")
-    t, z = [], []
+    t, z, line_of = [], [], []
     for n, row in lines[1:]:
-        if len(row) < len(names):
-            raise fail(f"line {n}: {len(row)} field(s), the header has {len(names)}")
+        if len(row) != len(names):   # a missing or an extra field: the row does not match the header
+            more = "an extra field" if len(row) > len(names) else "a missing field"
+            raise fail(f"line {n}: {len(row)} field(s), the header has {len(names)} ({', '.join(names)}): {more}")
+        line_of.append(n)
         for col, idx, out in (("t", it, t), ("z_r", iz, z)):
             try:
                 value = float(row[idx])
@@ -126,4 +154,4 @@ def _read_csv(path: str) -> tuple[Array, Array]:
     if abs(z[0]) > 1e-9:
         raise fail(f"line {lines[1][0]}: the first z_r is {z[0]:g} m; it must be 0 (the rig starts "
                    "at equilibrium on a level road) — subtract it from the column")
-    return np.array(t), np.array(z)
+    return np.array(t), np.array(z), line_of
