@@ -11,6 +11,7 @@ listed with its error; 4 an output could not be written (full disk, I/O error)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -115,22 +116,34 @@ def _cmd_validate(args) -> int:
 def _cmd_tune_force(args) -> int:
     from .scenario import ScenarioError, load_scenario
     from .tuning import fragment, relay_experiment
-    from .fileio import atomic_write
+    from .staging import check_out_file
     path = _resolve_scenario(args.scenario)
     sc = load_scenario(path, args.overrides)
-    if not (0 < args.relay <= 1) or not (0 <= args.hysteresis < 1) or not args.duration > 0:
-        raise ScenarioError([f"{path}: --relay must be in (0, 1], --hysteresis in [0, 1), --duration > 0"])
+    if not (0 < args.relay <= 1) or not (0 <= args.hysteresis < 1) or not 0 < args.duration <= 600:
+        raise ScenarioError([f"{path}: --relay must be in (0, 1], --hysteresis in [0, 1), --duration in (0, 600] s"])
+    out = args.out if args.out is not None else Path("runs") / f"{sc.name}.force_loop.toml"
+    check_out_file(out)
     try:
         res = relay_experiment(sc, d=args.relay, eps=args.hysteresis, duration=args.duration)
     except ValueError as exc:
         raise ScenarioError([f"{path}: actuator: {exc}"]) from None
     text = fragment(res, sc.name)
-    out = args.out if args.out is not None else Path("runs") / f"{sc.name}.force_loop.toml"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(out, text)
+    _write_file(out, text)
     print(text)
     print(f"wrote {out}")
     return 0
+
+
+def _write_file(out: Path, text: str) -> None:
+    """One output file (tune-force's fragment): its folder made, the file put in place whole,
+    never through a link; a failure is one :class:`~afc_mujoco.staging.OutputError` naming ``out``."""
+    from .fileio import atomic_write
+    from .staging import OutputError
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, text)
+    except OSError as exc:
+        raise OutputError(exc.errno, f"cannot write {out}: {exc.strerror or exc}") from None
 
 
 def _cmd_list(args) -> int:
@@ -229,12 +242,16 @@ def _unraisable(args, previous=sys.unraisablehook):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line (``argv``: its words; None: ``sys.argv``, as the program, which exits)."""
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    previous: dict = {}
     hook = sys.unraisablehook
-    if main_thread:
-        sys.unraisablehook = _unraisable
     try:
+        # Inside the try: an interrupt that lands while the handlers are put in place (the
+        # program's early ones raise KeyboardInterrupt too) exits 130 like any other.
+        if main_thread:
+            previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+            sys.unraisablehook = _unraisable
         for s in previous:
             signal.signal(s, _interrupt)
         try:
@@ -244,16 +261,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise KeyboardInterrupt from None
             raise
     except KeyboardInterrupt:
-        for s in previous:
+        for s in (signal.SIGINT, signal.SIGTERM) if main_thread else ():
             signal.signal(s, signal.SIG_IGN)
         print("interrupted: the output folder is as it was, no temporary file left", file=sys.stderr)
-        if argv is None:
-            # As the program: exit now.  An interrupt that landed inside an import
-            # would otherwise make the interpreter end itself by SIGINT at exit.
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(130)
-        return 130
     finally:
         # As the program, a signal after the work is done is ignored (the exit
         # code stands); called from Python, the caller's handlers come back.
@@ -261,6 +271,19 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(s, signal.SIG_IGN if argv is None else handler)
         if main_thread:
             sys.unraisablehook = hook
+    if argv is None:
+        # As the program: exit now.  An interrupt that landed inside an import would otherwise
+        # make the interpreter end itself by SIGINT at exit.  What a normal exit would do for
+        # multiprocessing is done first: a stopped pool's or Dask cluster's semaphores released
+        # (else the resource tracker warns of leaked ones after the exit).
+        mp_util = sys.modules.get("multiprocessing.util")
+        if mp_util is not None:
+            with contextlib.suppress(Exception):
+                mp_util._exit_function()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    return 130
 
 
 def _main(argv: list[str] | None) -> int:
@@ -269,6 +292,12 @@ def _main(argv: list[str] | None) -> int:
     # that is reported here in one.
     os.environ.setdefault("RUST_LOG", "off")
     args = _parser().parse_args(argv)
+    from .envvars import problems
+    bad_env = problems()
+    if bad_env:
+        for line in bad_env:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
     from .scenario import ScenarioError
     from .rig import RigError
     from .staging import OutputError

@@ -1,8 +1,11 @@
 """Writing output files, once for every command: a run's outputs and every study's.
 
-``atomic_write`` puts a file in place only when it is complete (a temporary
-file of an unpredictable name beside the target, then a rename), so an
-interrupted or failed command never leaves a half-written file.  The figures
+``atomic_write`` puts a file in place only when it is complete (a new file of an
+unpredictable name beside the target, opened with ``O_EXCL`` so that nothing
+already there -- a planted link -- is written through, then a rename), so an
+interrupted or failed command never leaves a half-written file.  Whole output
+folders go through :func:`afc_mujoco.staging.write_folder`, which stages every
+file this way in a private folder and puts the folder in place whole.  The figures
 are PNG bytes from matplotlib's Agg back end without the version stamp, so the
 same data give the same bytes; CSV cells write floats by ``repr`` (or a given
 format) and leave missing and NaN values empty; ``versions`` is what every
@@ -23,7 +26,7 @@ from pathlib import Path
 
 from .tomlio import toml_value
 
-__all__ = ["atomic_write", "write_files", "pyplot", "png_bytes", "csv_cell", "csv_text", "json_text",
+__all__ = ["atomic_write", "pyplot", "png_bytes", "csv_cell", "csv_text", "json_text",
            "json_safe", "versions"]
 
 #: Resolution of every figure [dots per inch].
@@ -47,15 +50,6 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> None:
     except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: leave no half file
         tmp.unlink(missing_ok=True)
         raise
-
-
-def write_files(out_dir: str | os.PathLike, files: dict[str, bytes | str]) -> list[Path]:
-    """Write every ``{name: content}`` into ``out_dir`` (made if missing), each atomically, in order."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for name, data in files.items():
-        atomic_write(out / name, data)
-    return [out / name for name in files]
 
 
 def pyplot():

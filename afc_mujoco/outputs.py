@@ -48,6 +48,7 @@ def manifest(result) -> dict:
     sc = result.scenario
     failed = getattr(result, "failed", {})
     doc = {
+        "command": "run",
         "scenario": sc.name,
         "scenario_file": sc.source,
         "scenario_sha256": scenario_hash(sc),

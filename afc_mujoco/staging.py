@@ -6,8 +6,13 @@ A command that writes a folder of results (``afc-mujoco run --out DIR``):
    (its nearest existing ancestor is a writable folder on a writable file
    system), is not a file, is not ``.``/``..``/the current folder, its name
    leaves room for the staging names, and an existing ``DIR`` is empty or a
-   run folder (it holds ``manifest.json``) -- a re-run replaces it whole, so a
-   folder of other files is refused rather than deleted.
+   previous output *of the same command* (its ``manifest.json`` says which,
+   :func:`folder_command`) -- a re-run replaces it whole, so a folder of other
+   files, or a sweep's or a league's folder given to ``run``, is refused rather
+   than deleted.  Every command (run, sweep, optimise, league, identify,
+   response) writes its folder this way (:func:`write_folder`); single-file
+   outputs (``tune-force``, ``train-fnafc``) are checked by :func:`check_out_file`
+   and written by :func:`afc_mujoco.fileio.atomic_write`.
 2. :class:`StagedFolder` writes every file into a private folder beside
    ``DIR`` made by :func:`tempfile.mkdtemp` (mode 0o700, unpredictable name
    ``.<DIR name>.staging-<pid>-<random>``; nothing in it existed before, so no
@@ -19,8 +24,8 @@ A command that writes a folder of results (``afc-mujoco run --out DIR``):
    complete set.
 3. On failure or interruption the staging folder is removed (Ctrl-C and SIGTERM
    are held back while folders are made, swapped and removed).  A SIGKILL leaves
-   at most the staging folder; the next command into the same parent removes
-   those whose process (the pid in the name) is gone.
+   at most the staging folder; the next command that writes into the same parent
+   removes every staging folder there whose process (the pid in the name) is gone.
 
 Any ``OSError`` while writing becomes one :class:`OutputError` naming the path.
 """
@@ -42,12 +47,49 @@ from pathlib import Path
 
 from .errors import ScenarioError
 
-__all__ = ["OutputError", "check_out_dir", "StagedFolder", "signals_held", "STAGING_MARK"]
+__all__ = ["OutputError", "check_out_dir", "check_out_file", "folder_command", "manifest_command", "StagedFolder",
+           "write_folder",
+           "signals_held", "STAGING_MARK", "COMMANDS"]
 
 #: Infix of the staging and set-aside folders' names (``.<name>.staging-<pid>-<random>``).
 STAGING_MARK = ".staging-"
 #: Characters the staging name adds to the folder's name (mark, pid, mkdtemp's 8 random).
 _NAME_ROOM = 1 + len(STAGING_MARK) + 10 + 1 + 8
+
+
+#: The commands that write an output folder, as their manifests name them (``"command"``).
+COMMANDS = ("run", "sweep", "optimise", "league", "identify", "response")
+
+#: A manifest written before manifests named their command: the keys that tell which command
+#: wrote it (checked in this order).
+_LEGACY_KEYS = (("sweep", "sweep_sha256"), ("league", "suite_sha256"), ("response", "lines_hz"),
+                ("identify", "training_seeds"), ("optimise", "study_sha256"), ("run", "scenario_sha256"),
+                ("run", "validated_scenario"), ("run", "scenario_as_set"))
+
+
+def manifest_command(doc) -> str | None:
+    """The command that wrote a manifest document: its ``"command"``, else (a manifest from
+    before manifests named it) told by its keys; None: not a manifest of afc-mujoco's."""
+    if not isinstance(doc, dict):
+        return None
+    if doc.get("command") in COMMANDS:
+        return doc["command"]
+    return next((command for command, key in _LEGACY_KEYS if key in doc), None)
+
+
+def folder_command(folder: str | os.PathLike) -> str | None:
+    """The command whose output ``folder`` is, from its ``manifest.json`` (None: no readable
+    manifest of afc-mujoco's: not an output folder)."""
+    import json
+    path = Path(folder) / "manifest.json"
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode) or os.path.getsize(path) > 64 * 2 ** 20:
+            return None
+        with open(path, encoding="utf-8") as f:
+            doc = json.load(f)
+    except (OSError, ValueError):
+        return None
+    return manifest_command(doc)
 
 
 class OutputError(OSError):
@@ -68,9 +110,9 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
-def check_out_dir(out: str | os.PathLike) -> Path:
+def check_out_dir(out: str | os.PathLike, command: str = "run") -> Path:
     """Refuse (:class:`~afc_mujoco.errors.ScenarioError`, one line) an output folder that
-    cannot be made, written or replaced whole; returns it as an absolute path."""
+    cannot be made, written or replaced whole by ``command``; returns it as an absolute path."""
     raw = os.fspath(out)
     if raw.strip() == "":
         raise _fail(Path(raw), "empty path; give a folder name")
@@ -104,9 +146,16 @@ def check_out_dir(out: str | os.PathLike) -> Path:
             entries = os.listdir(out)
         except OSError as exc:
             raise _fail(Path(raw), f"cannot list it: {exc.strerror}") from None
-        if entries and "manifest.json" not in entries:
-            raise _fail(Path(raw), f"exists and is not a run folder (no manifest.json; {len(entries)} "
-                                   "entries); a run replaces its folder whole: give a new or empty folder")
+        if entries:
+            owner = folder_command(out)
+            what = "a run folder" if command == "run" else f"an output folder of `afc-mujoco {command}`"
+            if owner is None:
+                raise _fail(Path(raw), f"exists and is not {what} (no manifest.json of afc-mujoco's; "
+                                       f"{len(entries)} entries); `afc-mujoco {command}` replaces its folder "
+                                       "whole: give a new or empty folder")
+            if owner != command:
+                raise _fail(Path(raw), f"holds the output of `afc-mujoco {owner}` (its manifest.json says so); "
+                                       f"`afc-mujoco {command}` would replace it whole: give a new or empty folder")
         existing = out.parent
         st = os.stat(existing)
     if os.statvfs(existing).f_flag & os.ST_RDONLY:
@@ -114,6 +163,33 @@ def check_out_dir(out: str | os.PathLike) -> Path:
     if not os.access(existing, os.W_OK | os.X_OK):
         raise _fail(Path(raw), f"{existing} is not writable")
     return out
+
+
+def check_out_file(out: str | os.PathLike, flag: str = "--out") -> Path:
+    """Refuse (one line) an output *file* that cannot be written: an existing folder, a parent
+    that is a file or not writable, a name too long; returns it as an absolute path.  The file
+    itself is then written by :func:`afc_mujoco.fileio.atomic_write` (never through a link)."""
+    raw = os.fspath(out)
+    fail = (lambda msg: ScenarioError([f"{flag} {raw if raw.isprintable() else repr(raw)}: {msg}"]))
+    if raw.strip() == "" or "\0" in raw:
+        raise fail("not a file name")
+    path = Path(os.path.abspath(raw))
+    if raw.endswith(os.sep) or os.path.isdir(path):
+        raise fail("is a folder; give the file to write")
+    existing = path.parent
+    while not os.path.lexists(existing):
+        existing = existing.parent
+    if not os.path.isdir(existing):
+        raise fail(f"{existing} is a file, not a folder")
+    limit = _name_max(existing)
+    for part in (*path.parent.relative_to(existing).parts, path.name):
+        if len(os.fsencode(part)) + (_NAME_ROOM if part == path.name else 0) > limit:
+            raise fail(f"name {part[:40]!r}... is too long for this file system")
+    if os.statvfs(existing).f_flag & os.ST_RDONLY:
+        raise fail(f"{existing} is on a read-only file system")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise fail(f"{existing} is not writable")
+    return path
 
 
 # ---- signals -------------------------------------------------------------------
@@ -178,34 +254,39 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale(parent: Path, name: str) -> None:
-    """Remove staging folders of ``name`` in ``parent`` left by processes that are gone."""
-    pattern = re.compile(re.escape(f".{name}{STAGING_MARK}") + r"(\d+)-[^/]+")
+def remove_stale(parent: Path) -> None:
+    """Remove the staging folders in ``parent`` left by processes that are gone (a SIGKILL)."""
+    pattern = re.compile(r"\..+" + re.escape(STAGING_MARK) + r"(\d+)-[^/]+")
     try:
         entries = os.listdir(parent)
     except OSError:
         return
     for entry in entries:
         m = pattern.fullmatch(entry)
-        if m and int(m.group(1)) != os.getpid() and not _pid_alive(int(m.group(1))):
+        if m and int(m.group(1)) != os.getpid() and not _pid_alive(int(m.group(1))) \
+                and os.path.isdir(parent / entry) and not os.path.islink(parent / entry):
             shutil.rmtree(parent / entry, ignore_errors=True)
 
 
 class StagedFolder:
-    """``with StagedFolder(out) as stage: stage.write(name, data) ...``: files go to a
-    private folder that replaces ``out`` as a whole when the block ends without error."""
+    """``with StagedFolder(out, command) as stage: stage.write(name, data) ...``: files go to a
+    private folder that replaces ``out`` as a whole when the block ends without error.
+    ``command``: the command writing it (``"run"``, ``"sweep"``, ...; see :func:`check_out_dir`)."""
 
-    def __init__(self, out: str | os.PathLike):
+    def __init__(self, out: str | os.PathLike, command: str = "run"):
+        if command not in COMMANDS:
+            raise ValueError(f"command must be one of {COMMANDS}, got {command!r}")
         self.out = Path(os.path.abspath(out))
+        self.command = command
         self.path: Path | None = None
         self.files: list[str] = []
 
     def __enter__(self) -> "StagedFolder":
-        check_out_dir(self.out)
+        check_out_dir(self.out, self.command)
         parent = self.out.parent
         try:
             parent.mkdir(parents=True, exist_ok=True)
-            remove_stale(parent, self.out.name)
+            remove_stale(parent)
             with signals_held():
                 self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}{STAGING_MARK}{os.getpid()}-",
                                                   dir=parent))
@@ -221,14 +302,24 @@ class StagedFolder:
         return self.path / name
 
     def write(self, name: str, data: bytes | str) -> Path:
-        """Write one file (atomically within the staging folder); returns its final path."""
+        """Write one file (atomically within the staging folder); returns its final path.
+        ``name`` may name a sub-folder (``"tuned/pid.toml"``), made inside the staging folder."""
         from .fileio import atomic_write
+        rel = Path(name)
+        if rel.is_absolute() or ".." in rel.parts or not rel.parts:
+            raise ValueError(f"an output file name stays inside its folder, got {name!r}")
         try:
-            atomic_write(self.path / name, data)
+            if len(rel.parts) > 1:
+                (self.path / rel.parent).mkdir(parents=True, exist_ok=True)
+            atomic_write(self.path / rel, data)
         except OSError as exc:
             raise self._error(exc, self.out / name) from None
         self.files.append(name)
         return self.out / name
+
+    def write_all(self, files: dict[str, bytes | str]) -> list[Path]:
+        """:meth:`write` every ``{name: content}`` in order; returns their final paths."""
+        return [self.write(name, data) for name, data in files.items()]
 
     def __exit__(self, kind, exc, tb) -> None:
         if kind is None:
@@ -284,3 +375,10 @@ class StagedFolder:
                         os.unlink(folder)
                     else:
                         shutil.rmtree(folder, ignore_errors=True)
+
+
+def write_folder(out: str | os.PathLike, files: dict[str, bytes | str], command: str) -> list[Path]:
+    """Write a command's whole output folder at once: every ``{name: content}`` (names may hold
+    a sub-folder) staged privately, then put in place whole (:class:`StagedFolder`)."""
+    with StagedFolder(out, command) as stage:
+        return stage.write_all(files)

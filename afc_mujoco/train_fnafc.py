@@ -126,7 +126,9 @@ def train(scenario: str | Path, out: str | Path, *, run: str | None = None, over
     from .scenario import load_scenario, scenario_hash
     from .simulation import simulate_run
 
+    from .staging import check_out_file
     sc = load_scenario(scenario, overrides or [])
+    out = check_out_file(out)
     names = sc.run_names()
     if run is None:
         if len(names) != 1:
@@ -168,9 +170,12 @@ def train(scenario: str | Path, out: str | Path, *, run: str | None = None, over
         "fl": sc.controllers[index].model_dump(exclude={"kind", "name"}),
         "inputs": ["body_disp [m]", "e = -susp_defl [m]"], "output": "mass_estimate [kg]",
     }
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    net.save(out, meta)
+    from .staging import OutputError
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        net.save(out, meta)
+    except OSError as exc:
+        raise OutputError(exc.errno, f"cannot write {out}: {exc.strerror or exc}") from None
     return net, meta
 
 

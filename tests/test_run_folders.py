@@ -120,7 +120,7 @@ def test_a_planted_link_is_never_written_through(tmp_path):
     assert main(["run", str(_scenario(tmp_path)), "--out", str(out), "--no-record"]) == 0
     victim = tmp_path / "victim.txt"
     victim.write_text("untouched")
-    for name in ("metrics.json.tmp", ".metrics.json.tmp", "recording.rrd.tmp", "manifest.json"):
+    for name in ("metrics.json.tmp", ".metrics.json.tmp", "recording.rrd.tmp", "timeseries.csv"):
         (out / name).unlink(missing_ok=True)
         (out / name).symlink_to(victim)
     (tmp_path / f".out{STAGING_MARK}1-x").symlink_to(victim)
@@ -128,6 +128,11 @@ def test_a_planted_link_is_never_written_through(tmp_path):
     assert victim.read_text() == "untouched"
     assert not any(p.is_symlink() for p in out.iterdir())
     assert _complete(out) == "first"
+    # A manifest that is a link says nothing of the folder: not taken for a run folder's.
+    (out / "manifest.json").unlink()
+    (out / "manifest.json").symlink_to(victim)
+    assert main(["run", str(_scenario(tmp_path)), "--out", str(out)]) == 2
+    assert victim.read_text() == "untouched" and (out / "manifest.json").is_symlink()
 
 
 def test_an_out_that_is_a_link_is_replaced_as_the_link(tmp_path):

@@ -300,18 +300,21 @@ class MLP:
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{source}: bad MLP weight file: {exc}") from exc
 
+    def to_json(self, meta: Mapping[str, Any] | None = None) -> str:
+        """The weight file's text (what :meth:`save` writes)."""
+        return json.dumps(self.to_dict(meta), indent=1, allow_nan=False) + "\n"
+
     def save(self, path: str | os.PathLike, meta: Mapping[str, Any] | None = None) -> Path:
-        """Write the network to a JSON file (atomically: ``<name>.tmp`` then rename).
+        """Write the network to a JSON file, atomically and never through a planted link
+        (:func:`afc_mujoco.fileio.atomic_write`: a new file of an unpredictable name, then a rename).
 
         Floats are written with ``repr`` (shortest round-trip form), so :meth:`load`
         restores the weights and ranges bit-exactly.  ``meta``: JSON-able provenance,
         e.g. ``{"command": "afc-mujoco identify ...", "seed": 3}``.
         """
+        from ..fileio import atomic_write
         path = Path(path)
-        text = json.dumps(self.to_dict(meta), indent=1, allow_nan=False) + "\n"
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        atomic_write(path, self.to_json(meta))
         return path
 
     @classmethod

@@ -9,7 +9,9 @@ when they compile, unless switched off:
     afc_mujoco.native.set_enabled(False)     the same, from Python
 
 A missing numba, a compile failure or an unsupported MuJoCo layout falls back
-to the Python path with one warning line; nothing runs half-native.
+to the Python path with one warning line; nothing runs half-native.  A damaged
+cache (a truncated or overwritten cache file, which numba cannot load for the
+stage callbacks) is removed and compiled anew, with one warning line.
 
 Cold start: the first import in a fresh cache compiles the kernels (a few
 seconds, :data:`COMPILE_TIME`); the cache (``__pycache__`` beside the
@@ -20,15 +22,27 @@ wheel), the cache goes to ``$XDG_CACHE_HOME/afc-mujoco/numba``.
 
 from __future__ import annotations
 
+import importlib
 import os
+import pickle
+import sys
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
-__all__ = ["enabled", "set_enabled", "load", "batch_stepping", "COMPILE_TIME"]
+__all__ = ["enabled", "set_enabled", "load", "batch_stepping", "cache_files", "COMPILE_TIME"]
 
-_STATE = {"enabled": os.environ.get("AFC_MUJOCO_NATIVE", "1").strip().lower() not in ("0", "false", "no", "off"),
+def _switch() -> bool:
+    from ..envvars import native_switch
+    try:
+        return native_switch()
+    except ValueError as exc:     # the command line refuses it before this; the library warns
+        warnings.warn(f"{exc}; the native callbacks stay on", stacklevel=2)
+        return True
+
+
+_STATE = {"enabled": _switch(),
           "module": None, "failed": False, "stepping": None, "stepping_failed": False}
 
 #: Seconds the first :func:`load` of this process took (import + compile or cache load), or None.
@@ -67,6 +81,36 @@ def set_enabled(on: bool) -> None:
     _STATE["enabled"] = bool(on)
 
 
+#: What numba raises when it loads a damaged cache file of a compiled callback.
+_DAMAGED = (pickle.UnpicklingError, EOFError)
+
+
+def cache_files() -> list[Path]:
+    """numba's cache files of this package's kernels (beside the sources, or under
+    ``NUMBA_CACHE_DIR`` in the folders numba names after the source folders)."""
+    pkg = Path(__file__).resolve().parent.parent
+    folders = [pkg / "native" / "__pycache__", pkg / "vectorised" / "__pycache__"]
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root and os.path.isdir(root):
+        folders += [p for p in Path(root).iterdir() if p.name.startswith(("native_", "vectorised_"))]
+    return sorted(f for d in folders if d.is_dir() for f in d.iterdir() if f.suffix in (".nbi", ".nbc"))
+
+
+def _import_kernels():
+    """``callbacks``, compiled or loaded from the cache; a damaged cache is removed and compiled anew."""
+    try:
+        module = importlib.import_module(f"{__name__}.callbacks")
+    except _DAMAGED as exc:
+        for f in cache_files():
+            f.unlink(missing_ok=True)
+        for name in [m for m in sys.modules if m.startswith(f"{__name__}.")]:
+            del sys.modules[name]      # half-imported from the damaged cache
+        warnings.warn(f"afc_mujoco.native: the compiled-code cache was damaged ({type(exc).__name__}: {exc}); "
+                      "removed, compiling anew", RuntimeWarning, stacklevel=3)
+        module = importlib.import_module(f"{__name__}.callbacks")
+    return module
+
+
 def load():
     """The compiled ``callbacks`` module, or None (after one warning) when it cannot be built."""
     if _STATE["module"] is not None or _STATE["failed"]:
@@ -74,7 +118,7 @@ def load():
     t0 = time.perf_counter()
     try:
         _cache_dir()
-        from . import callbacks
+        callbacks = _import_kernels()
         callbacks.control.ctypes  # noqa: B018 -- compiled (or loaded from the cache) here
         callbacks.act_dyn.ctypes  # noqa: B018
     except Exception as exc:  # numba missing or broken, LLVM failure, an unknown MuJoCo layout

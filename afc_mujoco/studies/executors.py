@@ -22,6 +22,19 @@
                        (:data:`DASK_LOCAL_CONFIG`)
 =====================  ===========================================================
 
+A local pool has at most :data:`MAX_WORKERS_PER_CORE` workers per core: more
+only compete for the cores and cost memory (each worker holds MuJoCo, numba's
+kernels and the rig, ~150 MB).
+
+Pools end with their parent.  :func:`study_executor` is how a study holds its
+executor: on success it waits for the workers to finish; on an error, Ctrl-C or
+SIGTERM it cancels what has not started and ends the workers at once (a process
+pool's workers get SIGTERM; a Dask local cluster is closed).  Each process-pool
+worker also watches the process that made the pool (a pidfd where Linux has one,
+else a poll every 0.2 s) and exits within a moment of its end, however it ended
+(SIGKILL included), so no worker -- and so no forkserver, which lives as long as
+its workers -- is left running or holding the caller's pipes.
+
 MuJoCo callbacks are process-global, so a process runs one simulation at a
 time: parallelism is by processes only.  (A Dask worker started with several
 threads still runs one case at a time -- :func:`afc_mujoco.studies.sweep.run_case`
@@ -38,17 +51,26 @@ line for manifest.json).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing
 import os
 import re
+import select
+import signal
 import sys
+import threading
+import time
 
-__all__ = ["make_executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "ExecutorError",
-           "default_workers", "worker_init", "EXECUTOR_HELP", "DASK_LOCAL_CONFIG"]
+__all__ = ["make_executor", "study_executor", "stop_executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
+           "ExecutorError", "default_workers", "worker_init", "EXECUTOR_HELP", "DASK_LOCAL_CONFIG",
+           "MAX_WORKERS_PER_CORE"]
 
 EXECUTOR_HELP = ("where the cases run: serial | process[:N] (default: all cores) | "
                  "dask://host:port | dask-local[:N]")
+
+#: A local pool (``process:N``, ``dask-local:N``) has at most this many workers per core.
+MAX_WORKERS_PER_CORE = 4
 
 
 #: Dask settings of the clusters made here.  Cases are few and long (0.1-10 s
@@ -77,10 +99,37 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def worker_init(batch_threads: int | None = None) -> None:
+def _exit_with(parent: int) -> None:
+    """Block until process ``parent`` has ended, then end this process at once."""
+    try:
+        fd = os.pidfd_open(parent)
+    except (AttributeError, OSError):   # no pidfd (not Linux >= 5.3): poll
+        fd = None
+    if fd is not None:
+        select.select([fd], [], [])
+    else:
+        while True:
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                break
+            except PermissionError:
+                pass
+            time.sleep(0.2)
+    os._exit(1)
+
+
+def worker_init(batch_threads: int | None = None, parent: int | None = None) -> None:
     """Process initialiser: headless MuJoCo, then import the simulation once so the
     first case does not pay for it.  batch_threads: the threads a batch steps on in
-    this worker (``AFC_MUJOCO_BATCH_THREADS``; one when the pool's workers fill the cores)."""
+    this worker (``AFC_MUJOCO_BATCH_THREADS``; one when the pool's workers fill the cores);
+    parent: the pid of the process that made the pool -- this worker ends when it does."""
+    # The pool ends its workers (SIGTERM: end quietly); Ctrl-C at a terminal reaches the whole
+    # process group, and the parent alone decides what it means.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent is not None:
+        threading.Thread(target=_exit_with, args=(parent,), name="afc-mujoco-parent-watch", daemon=True).start()
     os.environ.setdefault("MUJOCO_GL", "disable")
     if batch_threads is not None:
         os.environ.setdefault("AFC_MUJOCO_BATCH_THREADS", str(min(2, max(1, batch_threads))))
@@ -112,11 +161,28 @@ class ProcessExecutor(cf.ProcessPoolExecutor):
         if start_method is None:
             start_method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         super().__init__(max_workers=workers, mp_context=multiprocessing.get_context(start_method),
-                         initializer=worker_init, initargs=(max(1, default_workers() // workers),))
+                         initializer=worker_init, initargs=(max(1, default_workers() // workers), os.getpid()))
         self.workers = workers
         self.max_chunk = 1          # a process pool's per-task cost is ~0.1 ms
         self.max_pending = 2 * workers
         self.describe = f"process:{workers} ({start_method})"
+
+    def terminate_workers(self) -> None:
+        """SIGTERM every worker process now (the cases they run are lost)."""
+        # Python 3.14 has this method; before it, the pool's processes are its ``_processes``.
+        for p in list((getattr(self, "_processes", None) or {}).values()):
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                p.terminate()
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False):
+        """As the pool's; with ``cancel_futures`` the running cases are ended too (their workers
+        get SIGTERM), so nothing of the pool outlives an interrupt."""
+        if cancel_futures:
+            self.terminate_workers()
+            # The workers are gone, so waiting is short; it lets the pool release its queues'
+            # semaphores (else the resource tracker warns of leaked ones at exit).
+            wait = True
+        super().shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
 class DaskExecutor(cf.Executor):
@@ -180,7 +246,10 @@ def _dask_local(workers: int) -> DaskExecutor:
         with dask.config.set(DASK_LOCAL_CONFIG):
             cluster = distributed.LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, worker_dashboard_address=None, silence_logs=logging.ERROR,
+                # The workers' own log lines off stderr but the critical: a case's failure comes back
+                # to the client (and into the results), and a cluster closed under running cases (an
+                # interrupt) would otherwise print its workers' heartbeat errors after the one line.
+                dashboard_address=None, worker_dashboard_address=None, silence_logs=logging.CRITICAL,
                 scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
             client = distributed.Client(cluster)
         return DaskExecutor(client, cluster, label=f"dask-local:{workers}", restore_log_level=level)
@@ -212,10 +281,44 @@ def make_executor(spec: str | None = None) -> cf.Executor:
     m = re.fullmatch(r"(process|dask-local)(?::(\d+))?", spec)
     if m:
         n = int(m.group(2)) if m.group(2) else default_workers()
+        limit = MAX_WORKERS_PER_CORE * default_workers()
         if n < 1:
             raise ExecutorError(f"--executor {spec}: the number of workers must be >= 1")
+        if n > limit:
+            raise ExecutorError(f"--executor {spec}: at most {limit} workers here ({MAX_WORKERS_PER_CORE} per "
+                                f"core, {default_workers()} cores); more only compete for the cores")
         return ProcessExecutor(n) if m.group(1) == "process" else _dask_local(n)
     m = re.fullmatch(r"dask://([^/:\s]+|\[[0-9a-fA-F:]+\]):(\d+)", spec)
     if m:
         return _dask_remote(f"tcp://{m.group(1)}:{m.group(2)}", spec)
     raise ExecutorError(f"--executor {spec!r}: unknown; expected {EXECUTOR_HELP.split(': ', 1)[1]}")
+
+
+def stop_executor(ex: cf.Executor) -> None:
+    """End ``ex`` now: nothing more starts and running cases end (a process pool's workers get
+    SIGTERM; a Dask client and its local cluster are closed)."""
+    with contextlib.suppress(Exception):
+        ex.shutdown(wait=False, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def study_executor(executor: "cf.Executor | str | None"):
+    """``with study_executor(spec) as ex:`` -- the executor of a study (a spec for
+    :func:`make_executor`, or a given executor, which is left to its owner).  A spec's executor
+    is shut down at the end of the block: waiting for its workers when the block succeeds, at
+    once (:func:`stop_executor`) when it raises or is interrupted.  A bad spec is a
+    :class:`~afc_mujoco.errors.ScenarioError` (one line, exit 2)."""
+    if isinstance(executor, cf.Executor):
+        yield executor
+        return
+    from ..errors import ScenarioError
+    try:
+        ex = make_executor(executor)
+    except ExecutorError as exc:
+        raise ScenarioError([str(exc)]) from None
+    try:
+        yield ex
+    except BaseException:
+        stop_executor(ex)
+        raise
+    ex.shutdown(wait=True)

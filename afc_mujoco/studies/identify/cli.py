@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ... import assets
+from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
 from .config import load_identify_study
 from .report import write_identify_outputs
@@ -28,8 +29,9 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
 def cli_main(args) -> int:
     """Run ``afc-mujoco identify``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     study = load_identify_study(assets.resolve_named(args.study, "studies"), args.overrides)
-    res = run_identify(study, progress_log(args))
     out = args.out if args.out is not None else Path("runs") / study.name
+    check_out_dir(out, "identify")
+    res = run_identify(study, progress_log(args))
     files = write_identify_outputs(res, out)
     cmp = res.comparison
     print(f"equal loss evaluations: {cmp['equal_evaluations']['verdict']}")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...fileio import csv_text, json_safe, json_text, png_bytes, pyplot, write_files
+from ...fileio import csv_text, json_safe, json_text, png_bytes, pyplot
+from ...staging import write_folder
 from ...scenario import scenario_hash
 from ..common import manifest_base
 from .config import INPUTS, OUTPUTS, UNITS, study_hash
@@ -204,7 +205,7 @@ def identification_figure(res: IdentifyResult, preds: dict, free: bool = False) 
 
 def _manifest(res: IdentifyResult, files: list[str]) -> dict:
     st = res.study
-    return {"study": st.name, "study_file": st.source, "study_sha256": study_hash(st), "seed": st.seed,
+    return {"command": "identify", "study": st.name, "study_file": st.source, "study_sha256": study_hash(st), "seed": st.seed,
             "training_seeds": st.training.seeds, **manifest_base(), "wall_time_s": round(res.wall_time, 3),
             "scenarios": {r.name: {"file": r.scenario, "sha256": scenario_hash(s)}
                           for r, s in zip(st.data.roads, st.scenarios)},
@@ -212,7 +213,7 @@ def _manifest(res: IdentifyResult, files: list[str]) -> dict:
 
 
 def write_identify_outputs(res: IdentifyResult, out_dir: str | Path) -> list[Path]:
-    """Write every output: all contents are built first, then each file is written atomically."""
+    """Write every output: all contents are built first, then the folder is put in place whole."""
     st = res.study
     preds = _predictions(res)
     files = {"metrics.json": json_text(json_safe(metrics_document(res)), allow_nan=False),
@@ -224,12 +225,10 @@ def write_identify_outputs(res: IdentifyResult, out_dir: str | Path) -> list[Pat
         files["training_curves.png"] = curves_figure(res)
         files["identification.png"] = identification_figure(res, preds)
         files["identification_free_run.png"] = identification_figure(res, preds, free=True)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    models = [net.save(out / f"model_{m}.json", meta={
+    models = {f"model_{m}.json": net.to_json(meta={
         "study": st.name, "method": m, "seed": st.training.seeds[0], "study_sha256": study_hash(st),
         "inputs": [f"{c}(k-1)" for c in INPUTS], "outputs": [f"{c}(k)" for c in OUTPUTS],
         "sample_time_s": st.data.sample_time, "train_loss": float(res.curves[m][0].loss[-1]),
-        "command": " ".join(["afc-mujoco", "identify", st.source])}) for m, net in res.models.items()]
-    files["manifest.json"] = json_text(_manifest(res, [p.name for p in models] + list(files)))
-    return models + write_files(out, files)
+        "command": " ".join(["afc-mujoco", "identify", st.source])}) for m, net in res.models.items()}
+    files["manifest.json"] = json_text(_manifest(res, list(models) + list(files)))
+    return write_folder(out_dir, {**models, **files}, "identify")

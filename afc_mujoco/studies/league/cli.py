@@ -9,7 +9,8 @@ from pathlib import Path
 from ... import assets
 from ...errors import ScenarioError
 from ..common import add_study_arguments, progress_log
-from ..executors import EXECUTOR_HELP, ExecutorError, make_executor
+from ...staging import check_out_dir
+from ..executors import EXECUTOR_HELP, study_executor
 from .config import load_league
 from .report import write_league_outputs
 from .run import LeagueResult, run_league, single_thread_blas
@@ -50,22 +51,17 @@ def unmeetable(res: LeagueResult) -> str | None:
 def cli_main(args) -> int:
     """Run ``afc-mujoco league``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
     lg = load_league(assets.resolve_named(args.study, "league"), args.overrides)
+    out = args.out if args.out is not None else Path("runs") / lg.spec.name
+    check_out_dir(out, "league")
     single_thread_blas()
-    try:
-        ex = make_executor(args.executor)
-    except ExecutorError as exc:
-        raise ScenarioError([str(exc)]) from None
     log = progress_log(args)
-    log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each on "
-        f"{len(lg.spec.train)} training roads; executor {getattr(ex, 'describe', args.executor)}")
-    try:
+    with study_executor(args.executor) as ex:
+        log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each on "
+            f"{len(lg.spec.train)} training roads; executor {getattr(ex, 'describe', args.executor)}")
         res = run_league(lg, ex, log)
-    finally:
-        ex.shutdown(wait=True)
     line = unmeetable(res)
     if line:
         raise ScenarioError([line])
-    out = args.out if args.out is not None else Path("runs") / lg.spec.name
     command = "afc-mujoco league " + " ".join([shlex.quote(str(args.study))]
                                                + [f"--set {shlex.quote(o)}" for o in args.overrides])
     files = write_league_outputs(res, out, command)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...fileio import csv_text, json_text, png_bytes, pyplot, write_files
+from ...fileio import csv_text, json_text, png_bytes, pyplot
+from ...staging import write_folder
 from ...tomlio import toml_document
 from ..common import manifest_base
 from ..optimise.run import _absolute_paths
@@ -296,7 +297,8 @@ def tuned_scenarios(res: LeagueResult, command: str) -> dict[str, str]:
 
 
 def write_league_outputs(res: LeagueResult, out_dir: str | Path, command: str = "afc-mujoco league") -> list[Path]:
-    """Every file: contents built first, then each written atomically (tuned/ in its own folder)."""
+    """Every file (tuned/ in its own sub-folder): contents built first, then the folder put in place
+    whole (:func:`afc_mujoco.staging.write_folder`)."""
     rows = league_rows(res)
     table = standings(res, rows)
     files = {"league.csv": league_csv(rows), "report.md": report_markdown(res, rows, table)}
@@ -304,7 +306,7 @@ def write_league_outputs(res: LeagueResult, out_dir: str | Path, command: str = 
         files["league.png"] = league_figure(res, table, rows)
     tuned = tuned_scenarios(res, command)
     lg = res.league
-    manifest = {"suite": lg.spec.name, "suite_file": lg.source, "suite_sha256": lg.sha256, "seed": lg.spec.seed,
+    manifest = {"command": "league", "suite": lg.spec.name, "suite_file": lg.source, "suite_sha256": lg.sha256, "seed": lg.spec.seed,
                 "executor": res.executor, "budget_per_scheme": lg.spec.tuning.budget,
                 "evaluations": {n: len(t.evaluations) for n, t in res.tuning.items()},
                 "tuning_roads": res.tuning_roads, **manifest_base("pymoo"),
@@ -312,5 +314,4 @@ def write_league_outputs(res: LeagueResult, out_dir: str | Path, command: str = 
                 "files": list(files) + [f"tuned/{n}" for n in tuned],
                 "validated_suite": lg.spec.model_dump(mode="json")}
     files["manifest.json"] = json_text(manifest)
-    written = write_files(Path(out_dir) / "tuned", tuned)
-    return write_files(out_dir, files) + written
+    return write_folder(out_dir, {**files, **{f"tuned/{n}": text for n, text in tuned.items()}}, "league")

@@ -20,7 +20,7 @@ from ...metrics import METRIC_KEYS
 #: A half car's pitch metrics, carried beside the quarter car's keys (afc_mujoco.halfcar.metrics).
 PITCH_METRICS = ("pitch_rms", "pitch_acc_rms", "pitch_acc_we_rms")
 from ..common import one_line
-from ..executors import make_executor
+from ..executors import study_executor
 from .config import NOMINAL, League, RoadCase, Scheme
 
 __all__ = ["single_thread_blas", "CaseTask", "evaluate_case", "evaluate_cases", "score", "violations", "SchemeTuning", "LeagueResult", "run_league"]
@@ -286,14 +286,12 @@ def run_league(lg: League, executor: cf.Executor | str | None = "serial",
                log: Callable[[str], None] = lambda s: None) -> LeagueResult:
     """Tune every scheme on the training roads, then run the tuned schemes on every test road
     under every plant.  Raises ScenarioError when the passive reference itself fails."""
-    own = not isinstance(executor, cf.Executor)
-    if own:
+    if not isinstance(executor, cf.Executor):
         single_thread_blas()
-    ex = make_executor(executor) if own else executor
     spec = lg.spec
     t0 = time.perf_counter()
     times = {}
-    try:
+    with study_executor(executor) as ex:
         ref_results = _map(ex, [_task(lg, lg.passive, r, "reference") for r in spec.train])
         bad = [(r.name, x["message"]) for r, x in zip(spec.train, ref_results) if x["status"] != "ok"]
         if bad:
@@ -317,9 +315,6 @@ def run_league(lg: League, executor: cf.Executor | str | None = "serial",
             f"{len(plants)} plants)")
         results = _map(ex, tasks)
         times["test_s"] = time.perf_counter() - t0 - times["tuning_s"]
-    finally:
-        if own:
-            ex.shutdown(wait=True)
     test = {(s.name, r.name, p): res for (s, r, p), res in zip(cases, results)}
     n = len(spec.train)
     check_res = results[len(cases):]

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ... import assets
 from ...errors import ScenarioError
+from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
 from .config import load_optimise_study
 from .report import write_optimise_outputs
@@ -34,8 +35,9 @@ def cli_main(args) -> int:
     if args.workers < 1:
         raise ScenarioError([f"--workers: must be >= 1, got {args.workers}"])
     st = load_optimise_study(assets.resolve_named(args.study, "studies"), args.overrides)
-    res = run_optimise(st, args.workers, progress_log(args))
     out = args.out if args.out is not None else Path("runs") / st.spec.name
+    check_out_dir(out, "optimise")
+    res = run_optimise(st, args.workers, progress_log(args))
     files = write_optimise_outputs(res, out)
     ch = res.evaluations[res.chosen]
     print(f"{len(res.evaluations)} evaluations ({sum(e['status'] != 'ok' for e in res.evaluations)} failed), "

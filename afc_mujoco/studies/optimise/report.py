@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ...fileio import csv_text, json_text, png_bytes, pyplot, write_files
+from ...fileio import csv_text, json_text, png_bytes, pyplot
+from ...staging import write_folder
 from ...metrics import METRIC_KEYS, metric_unit
 from ..sweep.report import axis_label
 from ..common import manifest_base
@@ -124,14 +125,14 @@ def report_markdown(res: OptimiseResult) -> str:
 
 def _manifest(res: OptimiseResult, files: list[str]) -> dict:
     st = res.study
-    return {"study": st.spec.name, "study_file": st.source, "study_sha256": st.sha256, "seed": st.spec.seed,
+    return {"command": "optimise", "study": st.spec.name, "study_file": st.source, "study_sha256": st.sha256, "seed": st.spec.seed,
             "workers": res.workers, **manifest_base("pymoo"), "wall_time_s": round(res.wall_time, 3),
             "evaluation_wall_time_s": round(sum(e["wall_time"] for e in res.evaluations), 3),
             "files": files, "validated_study": st.spec.model_dump(mode="json")}
 
 
 def write_optimise_outputs(res: OptimiseResult, out_dir: str | Path) -> list[Path]:
-    """Write every output: all contents are built first, then each file is written atomically."""
+    """Write every output: all contents are built first, then the folder is put in place whole."""
     files = {"evaluations.csv": evaluations_csv(res),
              "pareto_front.csv": front_csv(res),
              "chosen_scenario.toml": res.scenario_text,
@@ -140,4 +141,4 @@ def write_optimise_outputs(res: OptimiseResult, out_dir: str | Path) -> list[Pat
     if res.study.spec.figures:
         files["pareto.png"] = pareto_figure(res)
     files["manifest.json"] = json_text(_manifest(res, list(files)))
-    return write_files(out_dir, files)
+    return write_folder(out_dir, files, "optimise")

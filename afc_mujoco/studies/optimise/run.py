@@ -19,7 +19,7 @@ from ...metrics import METRIC_KEYS
 from ...scenario import apply_overrides, parse_scenario
 from ...tomlio import toml_document
 from ..common import one_line
-from ..executors import make_executor
+from ..executors import study_executor
 from .config import ChoiceConfig, EvalJob, LoadedStudy, match_run
 
 __all__ = ["evaluate", "evaluate_many", "non_dominated", "choose", "chosen_scenario", "OptimiseResult", "run_optimise", "verify"]
@@ -177,7 +177,6 @@ def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] =
     xu = np.array([v.high for v in spec.variables])
     evals: list[dict] = []
     cache: dict[tuple, dict] = {}
-    ex = make_executor("serial" if workers <= 1 else f"process:{workers}")
     os.environ.setdefault("MUJOCO_GL", "disable")
 
     class Gains(Problem):
@@ -209,11 +208,9 @@ def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] =
                 f"({len(todo)} simulated, {n_fail} failed), {len(evals)} so far")
             self.generation += 1
 
-    try:
+    with study_executor("serial" if workers <= 1 else f"process:{workers}") as ex:
         minimize(Gains(), NSGA2(pop_size=spec.population), ("n_gen", spec.generations + 1),
                  seed=spec.seed, verbose=False)
-    finally:
-        ex.shutdown(wait=True)
 
     # The archive: unique successful points, in order of first evaluation.
     seen, ok = set(), []

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from ... import assets
-from ...errors import ScenarioError
-from ..executors import EXECUTOR_HELP, ExecutorError, make_executor
+from ...staging import check_out_dir
+from ..executors import EXECUTOR_HELP, study_executor
 from .config import case_overrides, load_sweep
 from .report import results_table, summary_markdown, write_sweep_outputs
 from .run import run_sweep
@@ -41,18 +41,11 @@ def cli_main(args) -> int:
                   + (f"  INVALID: {c.error}" if c.error else ""))
         print(f"{len(sweep.cases)} cases x {len(sweep.run_names)} runs ({', '.join(sweep.run_names)})")
         return 0
-    try:
-        ex = make_executor(args.executor)
-    except ExecutorError as exc:
-        raise ScenarioError([str(exc)]) from None
-    try:
+    out = args.out if args.out is not None else Path("runs") / sweep.spec.name
+    check_out_dir(out, "sweep")
+    with study_executor(args.executor) as ex:
         progress = sys.stderr.isatty() if args.progress is None else args.progress
         result = run_sweep(sweep, ex, progress=progress)
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)
-        raise
-    ex.shutdown(wait=True)
-    out = args.out if args.out is not None else Path("runs") / sweep.spec.name
     files = write_sweep_outputs(result, out)
     cols, rows = results_table(result)
     print(summary_markdown(result, cols, rows))

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...fileio import csv_cell, csv_text, png_bytes, pyplot, write_files
+from ...fileio import csv_cell, csv_text, png_bytes, pyplot
+from ...staging import write_folder
 from ...metrics import METRIC_KEYS, TABLE_METRICS, find_baseline, metric_unit
 from ..common import manifest_base
 from .run import RunRecord, SweepResult
@@ -226,7 +227,7 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
 def manifest(result: SweepResult, files: list[str]) -> dict:
     """manifest.json: versions, sweep hash, root seed, executor, wall times of every case."""
     sw = result.sweep
-    return {"sweep": sw.spec.name, "sweep_file": sw.source, "sweep_sha256": sw.sha256,
+    return {"command": "sweep", "sweep": sw.spec.name, "sweep_file": sw.source, "sweep_sha256": sw.sha256,
             "scenario_file": str(sw.scenario_path), "root_seed": sw.spec.seed, "seed_by": sw.spec.seed_by,
             "executor": result.executor, "wall_time_s": round(result.wall_time, 4),
             "n_cases": len(sw.cases), **manifest_base("pydantic", "pyarrow", "dask", "distributed"),
@@ -236,8 +237,8 @@ def manifest(result: SweepResult, files: list[str]) -> dict:
 
 
 def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
-    """Write every output of a finished sweep: all contents are built first, then
-    each file is written atomically (:func:`afc_mujoco.fileio.write_files`)."""
+    """Write every output of a finished sweep: all contents are built first, then the folder
+    is put in place whole (:func:`afc_mujoco.staging.write_folder`)."""
     sw, plot = result.sweep, result.sweep.spec.plot
     cols, rows = results_table(result)
     files: dict[str, bytes | str] = {"results.csv": results_csv(cols, rows)}
@@ -256,4 +257,4 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
         files[f"{m}_reduction_vs_passive.png"] = _plot(result, cols, rows, red, f"{m} reduction vs passive [%]",
                                                         others, False)
     files["manifest.json"] = json.dumps(manifest(result, sorted(files)), indent=2) + "\n"
-    return write_files(out_dir, files)
+    return write_folder(out_dir, files, "sweep")

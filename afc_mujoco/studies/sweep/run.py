@@ -18,7 +18,7 @@ from pathlib import Path
 from ...errors import ScenarioError
 from ...scenario import parse_scenario
 from ..common import one_line
-from ..executors import make_executor
+from ..executors import study_executor
 from .config import Case, Sweep
 
 __all__ = ["RunRecord", "CaseResult", "CaseTask", "SweepResult", "run_case", "run_cases", "run_sweep"]
@@ -166,8 +166,11 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
     """Run every case of ``sweep`` on ``executor`` (an Executor, or a spec for
     :func:`~afc_mujoco.studies.executors.make_executor`; the default is the process pool).
     A spec's executor is shut down at the end; a given one is left to the caller."""
-    own = not isinstance(executor, cf.Executor)
-    ex = make_executor(executor) if own else executor
+    with study_executor(executor) as ex:
+        return _run_sweep(sweep, ex, progress)
+
+
+def _run_sweep(sweep: Sweep, ex: cf.Executor, progress: bool) -> SweepResult:
     t0 = time.perf_counter()
     base_dir = str(sweep.scenario_path.parent.resolve())
     done: dict[int, CaseResult] = {}
@@ -211,13 +214,7 @@ def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress:
                     record(CaseResult(c.index, c.seed, [], f"worker failed: {one_line(exc)}"))
         while pending:
             collect()
-    except BaseException:
-        if own:
-            ex.shutdown(wait=False, cancel_futures=True)
-        raise
     finally:
         bar.close()
-    if own:
-        ex.shutdown(wait=True)
     return SweepResult(sweep, [done[i] for i in sorted(done)], getattr(ex, "describe", type(ex).__name__),
                        time.perf_counter() - t0)
