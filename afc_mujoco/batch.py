@@ -48,7 +48,7 @@ from .rig import model as _rig_model
 from .rig.contract import ACCELEROMETERS, OBSERVATION_KEYS, SENSORS, TRACE_COLUMNS
 from .scenario import make_scenario_road
 from .sensors import needs_model
-from .simulation import Result, RunResult, SimulationError, compare, simulate_run
+from .simulation import USER_ERRORS, Result, RunResult, SimulationError, compare, controller_force, simulate_run
 from .task import Observation, RigTask
 from .vectorised.rigs import RigBlock, Worker
 
@@ -240,9 +240,13 @@ def threads() -> int:
     may use two cores or more and one of them is idle (the 1-minute load average below cores - 0.5).  On a
     core that other work keeps busy, the second thread only takes turns with the first: measured 4.0-4.6 s
     on one thread against 5.0 s on two for bench_batch's 64 cases with one of two cores taken."""
-    env = os.environ.get("AFC_MUJOCO_BATCH_THREADS", "").strip()
-    if env in ("1", "2"):
-        return int(env)
+    from .envvars import batch_threads
+    try:
+        env = batch_threads()
+    except ValueError:             # the command line refuses it before this; the library takes the default
+        env = None
+    if env is not None:
+        return env
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -317,7 +321,10 @@ class _Batch:
         for grp in groups:
             grp.reset()
         for r in scalar:
-            ctrls[r].reset()
+            try:
+                ctrls[r].reset()
+            except USER_ERRORS:
+                raise _Fallback from None
             if loops[r] is not None:
                 loops[r].reset()
         block.binding.install()
@@ -331,15 +338,27 @@ class _Batch:
                     gs[k] = grp.signals
                 for r in scalar:
                     ob, c, lp = views[r], ctrls[r], loops[r]
-                    f = c(ob)
-                    f_cmd[r, k] = f
+                    try:  # a controller that raises or returns no real number: the single path reports it
+                        f = c(ob)
+                        if not isinstance(f, float):
+                            f = controller_force(f)
+                        f_cmd[r, k] = f
+                        s = c.signals() if lp is not None or sig_names[r] else ()
+                    except USER_ERRORS:
+                        raise _Fallback from None
                     if lp is None:
                         if sig_names[r]:
-                            sigs[r][k] = c.signals()
+                            try:
+                                sigs[r][k] = s
+                            except USER_ERRORS:
+                                raise _Fallback from None
                         cmd[r] = f
                     else:
                         u = lp(f, ob)
-                        sigs[r][k] = c.signals() + (u,)
+                        try:
+                            sigs[r][k] = s + (u,)
+                        except USER_ERRORS:
+                            raise _Fallback from None
                         cmd[r] = u
                 if not block.step(k, cmd):
                     raise _Fallback

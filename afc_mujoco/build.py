@@ -110,6 +110,12 @@ def check_controllers(sc) -> list[str]:
             _cache(sc)[_designed_key(sc, cfg)] = make_run_controller(sc, cfg)
         except (ValueError, OSError, ArithmeticError) as exc:
             errors.append(f"controllers.{i} ({cfg.name or cfg.kind}): {exc}")
+        except (Exception, SystemExit) as exc:  # a user controller's own __init__: its error in one line
+            if CONTROLLERS[cfg.kind].__module__.startswith("afc_mujoco."):
+                raise
+            detail = " ".join(str(exc).split()) if not isinstance(exc, SystemExit) else f"sys.exit({exc.code!r})"
+            errors.append(f"controllers.{i} ({cfg.name or cfg.kind}): building it raised {type(exc).__name__}"
+                          + (f": {detail}" if detail else ""))
     return errors
 
 

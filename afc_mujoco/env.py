@@ -18,7 +18,10 @@ the actuator's command range; [N] for the ideal strut).  Force bounds: the
 ``[daq] dac_range`` of an ideal strut, else ``force_bound``, else
 :data:`DEFAULT_FORCE_BOUND_LOADS` times the static tyre load
 (m_s + m_u) g.  Actions are clipped to the bounds.  A passive run has no strut
-and ignores the action (bounds 0).
+and ignores the action (bounds 0).  An action is one real number or an array of
+shape (1,); another shape, a string, a bool or a complex is a ValueError (a NaN is
+passed on: MuJoCo flags it and the step diverges).  As dm_env has it, a ``step``
+after the last one starts a new episode.
 
 Observation (``observation_spec``): a dict of scalars, the rig computer's
 sensor readings :data:`~afc_mujoco.rig.contract.OBSERVATION_KEYS` -- ``t`` [s],
@@ -62,7 +65,7 @@ from .sensors import SensorModel, needs_model
 from .task import RigTask
 
 __all__ = ["make_env", "RigEnvironment", "RewardWeights", "OBSERVATION_UNITS", "DEFAULT_FORCE_BOUND_LOADS",
-           "resolve_scenario", "resolve_run"]
+           "resolve_scenario", "resolve_run", "action_value"]
 
 #: Unit of every observation key.
 OBSERVATION_UNITS = {"t": "s", "body_acc": "m/s^2", "wheel_acc": "m/s^2", "susp_defl": "m",
@@ -119,6 +122,33 @@ def resolve_run(sc: Scenario, run: int | str | None) -> int:
     if not 0 <= run < len(names):
         raise ValueError(f"scenario {sc.name!r} has runs 0..{len(names) - 1}, got {run}")
     return int(run)
+
+
+def action_value(action, where: str, shapes: tuple, expected, finite: bool = False) -> float:
+    """The number of one action: a real scalar or array whose shape is one of ``shapes``; a
+    ValueError naming ``where``, the argument and ``expected`` (a string, or a function making it
+    when needed) for anything else -- a string
+    (``"100"`` is not 100 N), a bool, a complex, an object, an array of another shape and, with
+    ``finite``, a NaN or an infinity."""
+    if isinstance(action, (str, bytes)):
+        got = f"a {type(action).__name__} ({action!r:.40})"
+    else:
+        try:
+            arr = np.asarray(action)
+        except (ValueError, TypeError):   # a ragged sequence
+            arr = None
+        if arr is None:
+            got = f"a {type(action).__name__} that is no array"
+        elif arr.dtype.kind not in "iuf":
+            got = f"dtype {arr.dtype}" if arr.dtype.kind != "O" else f"a {type(action).__name__} of non-numbers"
+        elif arr.shape not in shapes:
+            got = f"shape {arr.shape}"
+        else:
+            a = float(arr.reshape(-1)[0])
+            if not finite or math.isfinite(a):
+                return a
+            got = f"{a!r}"
+    raise ValueError(f"{where}: action must be {expected() if callable(expected) else expected}, got {got}")
 
 
 class RigEnvironment(control.Environment):
@@ -197,7 +227,7 @@ class RigEnvironment(control.Environment):
     def step(self, action):
         if self._reset_next_step:
             return self.reset()
-        a = float(np.asarray(action, dtype=float).reshape(-1)[0])
+        a = action_value(action, "RigEnvironment.step", shapes=((), (1,)), expected=self._expected_action)
         b = self._bound
         a = b if a > b else (-b if a < -b else a)   # NaN passes: MuJoCo flags it, the step diverges
         if self._through_loop:
@@ -218,6 +248,10 @@ class RigEnvironment(control.Environment):
         if ts.last():
             self.ended_by = "time"
         return ts._replace(reward=r)
+
+    def _expected_action(self) -> str:
+        return (f"one real number or an array of shape (1,) (the {self.action_spec().name}, "
+                f"clipped to ±{self._bound:g})")
 
     def _reward(self) -> tuple[float, bool]:
         row = self._row

@@ -16,6 +16,11 @@ The reward is that of :class:`~afc_mujoco.env.RewardWeights` (``comfort``,
 bump-stop contact (then the reward is ``divergence_penalty`` for a divergence),
 ``truncated`` at the scenario's duration.  The rig is deterministic: the seed
 of ``reset`` seeds :attr:`np_random` only, the road is the scenario's.
+
+Strict: ``step`` before the first ``reset`` or after ``terminated``/``truncated`` raises
+``gymnasium.error.ResetNeeded`` ("call reset() before step()"); an action that is not a
+finite real array of shape (1,) -- another shape, a string, a bool, a complex, a NaN or an
+infinity -- raises a ValueError naming the action space (a value outside [-1, 1] is clipped).
 """
 
 from __future__ import annotations
@@ -30,12 +35,17 @@ try:
 except ImportError:  # pragma: no cover - the message is the point
     raise ImportError("afc_mujoco.gym_env needs gymnasium: pip install 'afc-mujoco[gym]'") from None
 
-from .env import RewardWeights, make_env
+from .env import RewardWeights, action_value, make_env
 from .rig.contract import OBSERVATION_KEYS
 
 __all__ = ["QuarterCarEnv", "ENV_ID"]
 
 ENV_ID = "afc_mujoco/QuarterCar-v0"
+
+#: ``RigEnvironment.ended_by`` -> how the episode ended (the ResetNeeded message).
+_ENDED = {"time": "the episode was truncated at the scenario's duration",
+          "bump_stop": "the episode terminated on a bump-stop contact",
+          "diverged": "the episode terminated: the simulation diverged"}
 
 
 class QuarterCarEnv(gymnasium.Env):
@@ -68,6 +78,9 @@ class QuarterCarEnv(gymnasium.Env):
         low[0] = 0.0
         self.observation_space = spaces.Box(low, np.inf, dtype=np.float64)
         self._last = np.zeros(len(OBSERVATION_KEYS))
+        #: Why step() needs a reset() first (None during an episode); the dm_control environment
+        #: would silently start a new episode instead (dm_env's convention), with no reward.
+        self._ended: str | None = "no episode has started"
 
     @property
     def rig_env(self):
@@ -80,20 +93,29 @@ class QuarterCarEnv(gymnasium.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         ts = self._env.reset()
+        self._ended = None
         self._last = self._vector(ts.observation)
         return self._last.copy(), {"run": self._env.run_name}
 
     def step(self, action):
-        a = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
+        if self._ended is not None:
+            raise gymnasium.error.ResetNeeded(f"QuarterCarEnv.step: {self._ended}; call reset() before step()")
+        a = action_value(action, "QuarterCarEnv.step", shapes=((1,),), finite=True, expected=self._expected_action)
+        a = min(1.0, max(-1.0, a))
         ts = self._env.step([a * self.force_bound])
         ended = self._env.ended_by
         info = {"ended_by": ended} if ended else {}
+        if ended:
+            self._ended = _ENDED[ended]
         if ended == "diverged":  # the state is unusable: keep the last good observation
             return self._last.copy(), self._penalty, True, False, info
         obs = self._vector(ts.observation)
         self._last = obs
         reward = float(ts.reward) if math.isfinite(ts.reward) else self._penalty
         return obs.copy(), reward, ended == "bump_stop", ended == "time", info
+
+    def _expected_action(self) -> str:   # built only for the error message
+        return f"a finite real array of shape (1,) in the action space {self.action_space}"
 
     def close(self):
         self._env.close()

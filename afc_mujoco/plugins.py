@@ -105,13 +105,26 @@ def load_entry_points() -> None:
         before = set(CONTROLLERS)
         try:
             obj = ep.load()
-        except Exception as exc:
+        except _IMPORT_ERRORS as exc:
             raise PluginError(f"entry point {ep.name} = {ep.value!r} ({ENTRY_POINT_GROUP}): "
-                              f"{type(exc).__name__}: {exc}") from None
+                              f"{_import_failure(exc)}") from None
         if isinstance(obj, type) and getattr(obj, "kind", "") and obj.kind not in CONTROLLERS:
             from .controllers import register   # an entry point may name the class itself
             register(obj)
         _note_origins(before, ep.value.split(":")[0])
+
+
+#: What importing a plugin may raise and still be a one-line error: a module that calls ``sys.exit``
+#: on import is refused, never a silent exit of the whole command (KeyboardInterrupt goes through).
+_IMPORT_ERRORS = (Exception, SystemExit)
+
+
+def _import_failure(exc: BaseException) -> str:
+    """What went wrong importing a plugin, in one line."""
+    if isinstance(exc, SystemExit):
+        return f"the module called sys.exit({exc.code!r}) on import"
+    msg = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
 
 
 def _import_one(spec: str, base_dir: Path | None) -> None:
@@ -130,15 +143,16 @@ def _import_one(spec: str, base_dir: Path | None) -> None:
             sys.modules[name] = module
             try:
                 module_spec.loader.exec_module(module)
-            except Exception as exc:
+            except _IMPORT_ERRORS as exc:
                 del sys.modules[name]
-                raise PluginError(f"plugin {spec}: {type(exc).__name__}: {exc}") from None
+                raise PluginError(f"plugin {spec}: {_import_failure(exc)}") from None
         origin = str(path)
     else:
         try:
             importlib.import_module(spec)
-        except Exception as exc:
-            raise PluginError(f"plugin {spec!r}: {type(exc).__name__}: {exc}") from None
+        except _IMPORT_ERRORS as exc:
+            sys.modules.pop(spec, None)  # a module that exited half-imported is no module
+            raise PluginError(f"plugin {spec!r}: {_import_failure(exc)}") from None
         origin = spec
     _note_origins(before, origin)
 

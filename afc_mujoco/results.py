@@ -16,6 +16,13 @@ recorded scenario hash (so it is the same scenario, unset defaults
 included); else the manifest's ``scenario_as_set`` (the keys as given) when
 present; else its ``validated_scenario`` (every key, defaults written out).
 
+A folder that is not a complete run folder raises :class:`RunFolderError`, one line naming
+the file and what is wrong: a folder of another command (its manifest says which: "this is a
+sweep folder ..., not a run folder"), an empty folder, a file that is not UTF-8 or not the JSON
+object expected, a metrics.json whose runs, scenario or controllers are not the manifest's, a
+timeseries with a ragged or truncated line (its line number), a field that is no number, a
+missing column or fewer rows than the scenario's duration gives.
+
 ``run_dataframe`` / ``result_dataframe`` (also ``RunResult.to_dataframe`` and
 ``Result.to_dataframe``) need pandas, the optional extra ``pandas``.
 """
@@ -29,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .rig.contract import TRACE_COLUMNS
+from .staging import manifest_command
 
 __all__ = ["load_run", "run_dataframe", "result_dataframe", "RunFolderError"]
 
@@ -49,12 +57,81 @@ def _read_json(path: Path) -> dict:
     if not path.is_file():
         raise RunFolderError(f"{path}: missing (not a run folder written by afc-mujoco run)")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise RunFolderError(f"{path}: not UTF-8 text (byte {exc.start}); not a file afc-mujoco wrote") from None
     except (OSError, ValueError) as exc:
-        raise RunFolderError(f"{path}: cannot read: {exc}") from None
+        raise RunFolderError(f"{path}: cannot read: {' '.join(str(exc).split())}") from None
+    if not isinstance(doc, dict):
+        raise RunFolderError(f"{path}: a JSON {_json_kind(doc)}, not the object afc-mujoco run writes")
+    return doc
+
+
+def _json_kind(doc) -> str:
+    return {list: "array", str: "string", bool: "boolean", type(None): "null"}.get(type(doc), "number")
+
+
+#: The commands that write a manifest.json, by the key only that command's manifest has (for a
+#: manifest written before manifests named their ``command``; the order of
+#: :func:`afc_mujoco.staging.folder_command`).
+def _check_manifest(manifest: dict, path: Path) -> None:
+    command = manifest_command(manifest)
+    if command is None:
+        raise RunFolderError(f"{path}: not a manifest of afc-mujoco run (no command, scenario or scenario hash)")
+    if command != "run":
+        article = "an" if command[:1] in "aeiou" else "a"
+        raise RunFolderError(f"{path.parent}: this is {article} {command} folder (written by `afc-mujoco {command}`, "
+                             "its manifest.json says), not a run folder; load_run reads what `afc-mujoco run` writes")
+    for key, kind in (("runs", dict), ("validated_scenario", dict), ("scenario_as_set", dict)):
+        if key in manifest and not isinstance(manifest[key], kind):
+            raise RunFolderError(f"{path}: {key!r} is a JSON {_json_kind(manifest[key])}, not an object")
+
+
+def _check_metrics(doc: dict, path: Path, manifest: dict, names: list[str], kinds: list[str]) -> dict:
+    """metrics.json's ``runs`` after checking it is this folder's: every run an object with its
+    ``controller`` and its ``metrics`` (or its ``error``), the runs those of the manifest."""
+    runs = doc.get("runs")
+    if not isinstance(runs, dict):
+        what = "no 'runs'" if runs is None else f"'runs' is a JSON {_json_kind(runs)}, not an object"
+        raise RunFolderError(f"{path}: {what}; not the metrics.json of a run folder")
+    if doc.get("scenario", manifest.get("scenario")) != manifest.get("scenario"):
+        raise RunFolderError(f"{path}: of scenario {doc.get('scenario')!r}, the manifest's is "
+                             f"{manifest.get('scenario')!r}; the files come from different runs")
+    for name, entry in runs.items():
+        if not isinstance(entry, dict) or not isinstance(entry.get("controller"), str):
+            raise RunFolderError(f"{path}: run {name!r} is not an object with its 'controller'")
+        if "error" not in entry and not isinstance(entry.get("metrics"), dict):
+            raise RunFolderError(f"{path}: run {name!r} has neither 'metrics' (an object) nor an 'error'")
+        if name not in names:
+            raise RunFolderError(f"{path}: run {name!r} is not in the recorded scenario (runs: {', '.join(names)})")
+        if entry["controller"] != kinds[names.index(name)]:
+            raise RunFolderError(f"{path}: run {name!r} is of controller {entry['controller']!r}, the recorded "
+                                 f"scenario's is {kinds[names.index(name)]!r}; the files come from different runs")
+    recorded = manifest.get("runs")
+    if isinstance(recorded, dict) and set(recorded) != set(runs):
+        only_m, only_j = sorted(set(runs) - set(recorded)), sorted(set(recorded) - set(runs))
+        parts = ([f"{', '.join(map(repr, only_m))} only in metrics.json"] if only_m else []) + \
+            ([f"{', '.join(map(repr, only_j))} only in manifest.json"] if only_j else [])
+        raise RunFolderError(f"{path}: its runs do not match the manifest's ({'; '.join(parts)}); "
+                             "the files come from different runs")
+    if not runs:
+        raise RunFolderError(f"{path}: no runs")
+    return runs
 
 
 def _scenario(manifest: dict, folder: Path):
+    from .errors import ScenarioError
+    try:
+        return _recorded_scenario(manifest, folder)
+    except ScenarioError as exc:
+        raise RunFolderError(f"{folder / 'manifest.json'}: the recorded scenario does not validate: "
+                             f"{' '.join(exc.messages[0].split()) if exc.messages else exc}") from None
+    except (KeyError, TypeError, AttributeError) as exc:  # a manifest edited by hand or by another tool
+        raise RunFolderError(f"{folder / 'manifest.json'}: the recorded scenario is damaged "
+                             f"({type(exc).__name__}: {exc})") from None
+
+
+def _recorded_scenario(manifest: dict, folder: Path):
     from .scenario import load_scenario, parse_scenario, scenario_hash
     source = manifest.get("scenario_file") or ""
     src = Path(source)
@@ -112,27 +189,88 @@ def _timeseries(folder: Path, trace=TRACE_COLUMNS) -> dict[str, dict[str, np.nda
     pq, csv = folder / "timeseries.parquet", folder / "timeseries.csv"
     if pq.is_file():
         import pyarrow.parquet as papq
-        table = papq.read_table(pq)
-        names = np.array(table.column("run").to_pylist(), dtype=object)
-        cols = {c: table.column(c).to_numpy() for c in table.column_names if c != "run"}
+        try:
+            table = papq.read_table(pq)
+            header = list(table.column_names)
+            if "run" not in header:
+                raise RunFolderError(f"{pq}: no column 'run'")
+            names = np.array(table.column("run").to_pylist(), dtype=object)
+            cols = {c: np.asarray(table.column(c).to_numpy(), dtype=float) for c in header if c != "run"}
+        except RunFolderError:
+            raise
+        except Exception as exc:  # pyarrow's errors (ArrowInvalid & co.), a column that is no number
+            raise RunFolderError(f"{pq}: cannot read: {type(exc).__name__}: {' '.join(str(exc).split())[:200]}") \
+                from None
+        path = pq
     elif csv.is_file():
-        with open(csv, encoding="utf-8") as f:
-            header = f.readline().rstrip("\n").split(",")
-            rows = [line.rstrip("\n").split(",") for line in f if line.strip()]
-        if header[0] != "run":
-            raise RunFolderError(f"{csv}: the first column must be 'run'")
-        names = np.array([r[0] for r in rows], dtype=object)
-        values = np.array([[float(v) if v else math.nan for v in r[1:]] for r in rows], dtype=float)
-        values = values.reshape(len(rows), len(header) - 1)
-        cols = {c: values[:, j] for j, c in enumerate(header[1:])}
+        header, names, cols = _read_csv(csv)
+        path = csv
     else:
         raise RunFolderError(f"{folder}: no timeseries.csv or timeseries.parquet")
+    missing = [c for c in trace if c not in cols]
+    if missing:
+        raise RunFolderError(f"{path}: no column {', '.join(map(repr, missing))} (a run's timeseries has "
+                             f"{', '.join(trace)})")
     out = {}
     for name in dict.fromkeys(names):
         sel = names == name
         out[name] = {c: np.ascontiguousarray(v[sel], dtype=float) for c, v in cols.items()
                      if c in trace or not np.all(np.isnan(v[sel]))}
     return out
+
+
+def _read_csv(csv: Path):
+    """(header, run names, columns) of a timeseries.csv; RunFolderError naming the line that is not
+    one of the table's (a truncated or ragged row, a field that is no number, text that is no UTF-8)."""
+    try:
+        with open(csv, encoding="utf-8", newline="") as f:
+            text = f.read()
+    except UnicodeDecodeError as exc:
+        raise RunFolderError(f"{csv}: not UTF-8 text (byte {exc.start}); not a file afc-mujoco wrote") from None
+    except OSError as exc:
+        raise RunFolderError(f"{csv}: cannot read: {exc.strerror or exc}") from None
+    lines = text.split("\n")
+    header = lines[0].rstrip("\r").split(",")
+    if header[0] != "run":
+        raise RunFolderError(f"{csv}: line 1: the first column must be 'run'"
+                             + (" (the file is empty)" if not text.strip() else ""))
+    width = len(header)
+    names, rows = [], []
+    for i, line in enumerate(lines[1:], start=2):
+        line = line.rstrip("\r")
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != width:
+            end = " (the file ends there: truncated?)" if i >= len(lines) - 1 else ""
+            raise RunFolderError(f"{csv}: line {i} has {len(fields)} fields, the header {width}{end}")
+        try:
+            rows.append([float(v) if v else math.nan for v in fields[1:]])
+        except ValueError:
+            j = next(j for j, v in enumerate(fields[1:], start=1) if v and not _is_number(v))
+            raise RunFolderError(f"{csv}: line {i}, column {header[j]!r}: {fields[j][:40]!r} is not a number") \
+                from None
+        names.append(fields[0])
+    if not rows:
+        raise RunFolderError(f"{csv}: no rows after the header")
+    values = np.array(rows, dtype=float).reshape(len(rows), width - 1)
+    return header, np.array(names, dtype=object), {c: values[:, j] for j, c in enumerate(header[1:])}
+
+
+def _is_number(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def _expected_rows(sc) -> int:
+    """Rows of a complete run's timeseries: one per control step, or per physics step (``output.trace``)."""
+    n = sc.n_control_steps
+    if not sc.rig.half_car and sc.output.trace == "physics" and sc.sim.n_sub_steps > 1:
+        return n * sc.sim.n_sub_steps + 1
+    return n + 1
 
 
 def load_run(folder) -> "Result":
@@ -146,9 +284,16 @@ def load_run(folder) -> "Result":
     from .simulation import Result, RunResult, compare
 
     folder = Path(folder)
+    if not folder.is_dir():
+        raise RunFolderError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
+    if not (folder / "manifest.json").exists() and not any(folder.iterdir()):
+        raise RunFolderError(f"{folder}: an empty folder, not a run folder (no manifest.json)")
     manifest = _read_json(folder / "manifest.json")
+    _check_manifest(manifest, folder / "manifest.json")
     doc = _read_json(folder / "metrics.json")
     sc = _scenario(manifest, folder)
+    entries = _check_metrics(doc, folder / "metrics.json", manifest, sc.run_names(),
+                             [c.kind for c in sc.controllers])
     half = sc.rig.half_car
     if half:
         from .halfcar.contract import TRACE_COLUMNS as HALF_CAR_COLUMNS
@@ -158,7 +303,8 @@ def load_run(folder) -> "Result":
     walls = manifest.get("runs", {})
     configs = dict(zip(sc.run_names(), sc.controllers))
     runs, failed = {}, {}
-    for name, entry in doc.get("runs", {}).items():
+    rows = _expected_rows(sc)
+    for name, entry in entries.items():
         if "error" in entry:
             failed[name] = {"controller": entry["controller"], "error": entry["error"]}
             continue
@@ -166,6 +312,10 @@ def load_run(folder) -> "Result":
             raise RunFolderError(f"{folder}: run {name!r} has metrics but no timeseries")
         if name not in configs:
             raise RunFolderError(f"{folder}: run {name!r} is not in the recorded scenario")
+        if len(series[name]["t"]) != rows:
+            table = folder / ("timeseries.parquet" if (folder / "timeseries.parquet").is_file() else "timeseries.csv")
+            raise RunFolderError(f"{table}: run {name!r} has {len(series[name]['t'])} rows, its scenario "
+                                 f"({sc.duration:g} s) gives {rows}: the timeseries is truncated")
         if half:
             from .halfcar.simulate import run_model
             model = run_model(sc, configs[name])[0]

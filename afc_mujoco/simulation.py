@@ -16,10 +16,16 @@ acts from t_k to t_{k+1} (zero-order hold).  Row k of the timeseries is the
 state at t_k and the command applied from t_k.  With a computation latency
 (``[daq] latency``) the command computed at t_k acts from t_k + latency
 (the task holds the previous one until then; row k keeps the computed one).
+
+A controller that raises (from ``__call__``, ``reset`` or ``signals``) or returns something other
+than a real number ends its run as a diverged run does: a :class:`ControllerError` (a
+:class:`SimulationError`) naming the run, the controller, the time and the error, recorded in
+``Result.failed`` with ``keep_going``.  The loop pays one ``isinstance`` per step for it.
 """
 
 from __future__ import annotations
 
+import reprlib
 import time
 from dataclasses import dataclass, field
 
@@ -36,11 +42,67 @@ from .scenario import Scenario, make_scenario_road
 from .sensors import SensorModel, needs_model
 from .task import RigTask
 
-__all__ = ["simulate", "simulate_run", "compare", "Result", "RunResult", "SimulationError"]
+__all__ = ["simulate", "simulate_run", "compare", "Result", "RunResult", "SimulationError", "ControllerError",
+           "controller_force", "controller_failure"]
 
 
 class SimulationError(RuntimeError):
     """A run diverged or MuJoCo raised a warning; names scenario, run and time."""
+
+
+class ControllerError(SimulationError):
+    """A run's controller raised, or returned something other than a real number: the run ends there,
+    as a diverged one does (``simulate(..., keep_going=True)`` records it in ``Result.failed``).  The
+    message names the scenario, the run, the controller, the time and what went wrong; the
+    controller's own exception is the ``__cause__``."""
+
+
+class ControllerOutputError(TypeError):
+    """What :func:`controller_force` raises (the message says what the controller returned)."""
+
+
+#: What a controller's code may raise and still only end its run (never KeyboardInterrupt).
+USER_ERRORS = (Exception, SystemExit)
+
+
+def controller_force(f) -> float:
+    """A controller's output that is not a ``float`` (nor a ``np.float64``) as the force [N]: a Python
+    or numpy integer, a numpy real scalar or a 0-d real array as before; :class:`ControllerOutputError`
+    for anything else -- a bool, a string (``"100"`` is not 100 N), a complex, None, a list or an
+    array with a shape.  (The loop calls this only when the output is not a float already.)"""
+    if not isinstance(f, (bool, np.bool_)):
+        if isinstance(f, (int, np.integer, np.floating)):
+            return float(f)
+        if isinstance(f, np.ndarray) and f.shape == () and f.dtype.kind in "iuf":
+            return float(f)
+    if f is None:
+        what = "None"
+    elif isinstance(f, np.ndarray):
+        what = f"an array of shape {f.shape} and dtype {f.dtype}"
+    else:
+        what = f"a {type(f).__name__} ({reprlib.repr(f)})"
+    raise ControllerOutputError(f"returned {what}, not a real number (the desired strut force [N])")
+
+
+def controller_failure(sc, run: str, kind: str, step: int, dt: float, exc: BaseException) -> ControllerError:
+    """The :class:`ControllerError` of run ``run`` (controller ``kind``) whose code raised ``exc`` in
+    control step ``step`` (period ``dt`` [s]): which call it was is read off the traceback (nothing is
+    recorded per step)."""
+    if isinstance(exc, ControllerOutputError):
+        what = str(exc)
+    else:
+        tb = exc.__traceback__
+        callee = tb.tb_next.tb_frame.f_code.co_name if tb is not None and tb.tb_next is not None else None
+        method = f"{callee}() " if callee in ("signals", "reset") else ""
+        msg = " ".join(str(exc).split())
+        if callee is None:  # raised by the loop's own statement: the signals' assignment
+            what = f"signals() returned a value that does not fit its signal_names ({msg[:200]})"
+        elif isinstance(exc, SystemExit):
+            what = f"{method}called sys.exit({exc.code!r})"
+        else:
+            what = f"{method}raised {type(exc).__name__}" + (f": {msg[:300]}" if msg else "")
+    return ControllerError(f"scenario {sc.name!r}, run {run!r}: at t = {step * dt:.4f} s (step {step}) the "
+                           f"controller {kind!r} {what}; the run ends there")
 
 
 @dataclass
@@ -112,7 +174,10 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
         sig_names += ("valve_cmd",)
         loop.reset()
     sig = np.zeros((n + 1, len(sig_names)))
-    controller.reset()
+    try:
+        controller.reset()
+    except USER_ERRORS as exc:
+        raise controller_failure(sc, name, ctrl_cfg.kind, 0, sc.sim.control_timestep, exc) from exc
     # The lean loop (exact readings, no faults): the Task's and Physics' hooks
     # in control.Environment's order without its TimeStep, an observation view
     # instead of a dict, and the closing mj_forward reused by the next step.
@@ -130,19 +195,36 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
             obs, step = task.lean_stepper(physics, n_sub, observe=loop is not None or not controller.open_loop)
         k = 0
         try:
+            # The controller's calls in a try of their own (free in CPython >= 3.11 until it raises) and
+            # its output type-tested (a float, np.float64 included, passes on one isinstance): user code
+            # that raises or returns something else ends the run as diverged, naming itself.
             if loop is None:
                 for k in range(n):
-                    f = controller(obs)
-                    f_cmd[k] = f
-                    if sig_names:
-                        sig[k] = controller.signals()
+                    try:
+                        f = controller(obs)
+                        if not isinstance(f, float):
+                            f = controller_force(f)
+                        f_cmd[k] = f
+                        if sig_names:
+                            sig[k] = controller.signals()
+                    except USER_ERRORS as exc:
+                        raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                     obs = step(f)
             else:
                 for k in range(n):
-                    f = controller(obs)
-                    f_cmd[k] = f
+                    try:
+                        f = controller(obs)
+                        if not isinstance(f, float):
+                            f = controller_force(f)
+                        f_cmd[k] = f
+                        s = controller.signals()
+                    except USER_ERRORS as exc:
+                        raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                     u = loop(f, obs)
-                    sig[k] = controller.signals() + (u,)
+                    try:
+                        sig[k] = s + (u,)
+                    except USER_ERRORS as exc:  # signals() gave no tuple of len(signal_names) numbers
+                        raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                     obs = step(u)
         except Diverged as exc:
             row = task.last_row()
@@ -151,6 +233,8 @@ def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:
                      f"at t = {row['t']:.4f} s")
             if physics.data.act.size:
                 state += f"; actuator states now {[float(a) for a in physics.data.act]}"
+            if not np.isfinite(f_cmd[k]):  # the usual cause: say so (MuJoCo's warning names only the control)
+                state += f"; the controller {ctrl_cfg.kind!r} returned {float(f_cmd[k])!r} at step {k}"
             raise SimulationError(
                 f"scenario {sc.name!r}, run {name!r}: the simulation diverged in the control step from "
                 f"t = {exc.time:.4f} s to {exc.end:.4f} s (step {k}; {', '.join(exc.warnings)}); "

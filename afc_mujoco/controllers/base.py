@@ -10,6 +10,14 @@ computer sees -- never the simulator's state.  Each control step::
 ``wheel_acc`` [m/s^2] (accelerometers zeroed at rest), ``susp_defl`` and
 ``body_disp`` and ``road_disp`` [m] (LVDTs), ``f_act`` [N] (strut load cell).
 
+The output is a real number: a ``float`` (``np.float64`` included), an ``int``, a numpy real
+scalar or a 0-d real array.  Anything else -- a bool, a string (``"100"`` is not 100 N), a
+complex, None, a list or an array with a shape -- or an exception raised by ``__call__``,
+``reset`` or ``signals`` ends the run there as a diverged one (``simulate(..., keep_going=True)``
+records it; ``afc-mujoco run`` writes the other runs and exits 3), the message naming the run,
+the controller, the time and the error (:class:`afc_mujoco.simulation.ControllerError`).  A NaN
+or an infinite force diverges in the physics, as before.
+
 Controllers declare their parameters as a pydantic model ``Params`` (validated
 from the scenario, ``extra="forbid"``) and register by name with
 :func:`register`.  Signals a controller wants in the timeseries (for instance
@@ -69,6 +77,7 @@ class Controller:
         """Clear internal states before a run."""
 
     def __call__(self, obs: Mapping[str, float]) -> float:
+        """The desired strut force [N] for this control step (a real number: see the module text)."""
         raise NotImplementedError
 
     def signals(self) -> tuple[float, ...]:

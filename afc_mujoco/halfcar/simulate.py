@@ -169,7 +169,13 @@ def simulate_half_car_run(sc, index: int = 0):
     if loops is not None:
         sig_names += tuple(corner_name(c, "valve_cmd") for c in CORNERS)
     sig = np.zeros((n + 1, len(sig_names)))
-    controller.reset()
+    # A controller (a user's) that raises or returns no real number ends its run as diverged, as in
+    # simulate_run: its calls in a try of their own (free until it raises), its outputs type-tested.
+    from ..simulation import USER_ERRORS, controller_failure, controller_force
+    try:
+        controller.reset()
+    except USER_ERRORS as exc:
+        raise controller_failure(sc, name, ctrl_cfg.kind, 0, sc.sim.control_timestep, exc) from exc
     k = 0
     with task.callbacks(physics):
         env.reset()
@@ -177,7 +183,14 @@ def simulate_half_car_run(sc, index: int = 0):
         (obs_f, obs_r), step = task.lean_stepper(physics, n_sub, observe=loops is not None or not controller.open_loop)
         try:
             for k in range(n):
-                u_f, u_r = controller(obs_f, obs_r)
+                try:
+                    u_f, u_r = controller(obs_f, obs_r)
+                    if not isinstance(u_f, float):
+                        u_f = controller_force(u_f)
+                    if not isinstance(u_r, float):
+                        u_r = controller_force(u_r)
+                except USER_ERRORS as exc:
+                    raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                 f_front[k] = u_f
                 f_rear[k] = u_r
                 if sig_names:
