@@ -43,8 +43,19 @@ from scipy import signal
 from . import linear
 from .roads import smoothstep5
 
-__all__ = ["ResponseSettings", "Multisine", "measure_run", "analytic_run", "frequency_responses",
+__all__ = ["ResponseSettings", "Multisine", "check_settings", "measure_run", "analytic_run", "frequency_responses",
            "response_rows", "QUANTITIES", "add_cli", "cli_main"]
+
+#: Most excited lines [40 by default]: every road sample sums a sine per line.
+MAX_LINES = 1000
+#: Most points of the analytic curves [300 by default].
+MAX_ANALYTIC = 100_000
+#: Most samples of one period used to find the road's peak displacement before the run.
+_PEAK_SAMPLES = 100_000
+#: The command-line option of each setting (the messages name what the user typed).
+OPTION = {"f_min": "--f-min", "f_max": "--f-max", "n_lines": "--lines", "period": "--period",
+          "n_periods": "--periods", "velocity": "--velocity", "settle": "settle", "ramp": "ramp",
+          "n_analytic": "n_analytic"}
 
 #: Controllers without a policy matrix whose transfer is identified by impulses.
 PROBED_KINDS = ("skyhook",)
@@ -72,10 +83,20 @@ class ResponseSettings:
     n_analytic: int = 300
 
     def __post_init__(self):
-        if not (0 < self.f_min < self.f_max and self.period > 0 and self.n_periods >= 2 and self.n_lines >= 2
-                and 0 < self.ramp <= self.settle and self.velocity > 0 and self.n_analytic >= 2):
-            raise ValueError(f"response settings: need 0 < f_min < f_max, period > 0, n_periods >= 2, "
-                             f"n_lines >= 2, 0 < ramp <= settle, velocity > 0; got {self}")
+        # One line naming the first bad setting by its command-line option (not the whole object).
+        for name in ("f_min", "f_max", "period", "settle", "ramp", "velocity"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{OPTION[name]}: must be a finite number > 0, got {v!r}")
+        for name, low, high in (("n_lines", 2, MAX_LINES), ("n_periods", 2, None), ("n_analytic", 2, MAX_ANALYTIC)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= low and (high is None or v <= high)):
+                raise ValueError(f"{OPTION[name]}: must be a whole number >= {low}"
+                                 + (f" and <= {high}" if high is not None else "") + f", got {v!r}")
+        if not self.f_min < self.f_max:
+            raise ValueError(f"--f-max: must be above --f-min = {self.f_min:g} Hz, got {self.f_max:g} Hz")
+        if not self.ramp <= self.settle:
+            raise ValueError(f"ramp: must be <= settle = {self.settle:g} s, got {self.ramp:g} s")
 
     def lines(self) -> np.ndarray:
         """Excited frequencies [Hz]: log-spaced, on the 1/period grid."""
@@ -109,6 +130,58 @@ class Multisine:
         return e * z, de * z + e * zd, dde * z + 2.0 * de * zd + e * zdd
 
 
+def check_settings(sc, settings: ResponseSettings) -> None:
+    """Refuse settings the scenario's trace cannot measure, before anything runs: ScenarioError,
+    one line per problem naming the option.
+
+    The trace is sampled every ``sim.control_timestep`` dt: every line must lie below its
+    Nyquist limit 1/(2 dt) (above it, it has no bin) and on the 1/period grid from one
+    spacing up; a period must be a whole number of samples (one segment a period: no
+    leakage); the run (settle + periods x period) at most the scenario's longest run; the
+    road's peak displacement within the rig's piston travel (as a scenario's road).
+    """
+    from .errors import ScenarioError
+    from .scenario import MAX_CONTROL_STEPS, MAX_ROAD_DISPLACEMENT
+    dt = sc.sim.control_timestep
+    nyquist = 0.5 / dt
+    errors = []
+    spacing = 1.0 / settings.period
+    samples = settings.period / dt
+    steps = (settings.settle + settings.n_periods * settings.period) / dt
+    if abs(samples - round(samples)) > 1e-9 * samples:
+        errors.append(f"--period: {settings.period:g} s is not a whole number of trace samples "
+                      f"(sim.control_timestep = {dt:g} s)")
+    if steps > MAX_CONTROL_STEPS:
+        errors.append(f"--period, --periods: settle + periods × period = {settings.settle:g} + "
+                      f"{settings.n_periods} × {settings.period:g} s is {steps:.3g} control steps of {dt:g} s; "
+                      f"at most {MAX_CONTROL_STEPS:.0e} per run (the trace is kept in memory)")
+    if settings.f_max >= nyquist:
+        errors.append(f"--f-max: {settings.f_max:g} Hz is not below the Nyquist limit of the trace, {nyquist:g} Hz "
+                      f"(1 / (2 × sim.control_timestep), sim.control_timestep = {dt:g} s)")
+    if settings.f_min < spacing * (1.0 - 1e-9):
+        errors.append(f"--f-min: {settings.f_min:g} Hz is below the line spacing 1 / --period = {spacing:g} Hz "
+                      f"(a longer --period resolves lower lines)")
+    if errors:
+        raise ScenarioError(errors)
+    lines = settings.lines()
+    if lines[-1] >= nyquist:
+        raise ScenarioError([f"--f-max: {settings.f_max:g} Hz rounds to a line at {lines[-1]:g} Hz on the "
+                             f"1 / --period grid, not below the Nyquist limit of the trace, {nyquist:g} Hz"])
+    if len(lines) < 2:
+        raise ScenarioError([f"--f-min, --f-max: only one line of the 1 / --period = {spacing:g} Hz grid between "
+                             f"{settings.f_min:g} and {settings.f_max:g} Hz; widen the band or lengthen --period"])
+    road = Multisine(lines, settings.velocity, settings.ramp)
+    if float(np.sum(road.amp)) > MAX_ROAD_DISPLACEMENT:   # the bound may be loose: look at one period
+        t = settings.ramp + np.linspace(0.0, settings.period, min(int(round(samples)), _PEAK_SAMPLES),
+                                        endpoint=False)
+        peak = float(np.max(np.abs(road(t)[0])))
+        if peak > MAX_ROAD_DISPLACEMENT:
+            errors.append(f"--velocity: {settings.velocity:g} m/s per line drives the road to {peak:.3g} m; the "
+                          f"rig's piston moves at most {MAX_ROAD_DISPLACEMENT} m (lower --velocity or raise --f-min)")
+    if errors:
+        raise ScenarioError(errors)
+
+
 def _scenario_for(sc, settings: ResponseSettings):
     # The same scenario for the length of the measurement (the road is replaced).
     return sc.model_copy(update={"duration": settings.settle + settings.n_periods * settings.period})
@@ -118,23 +191,37 @@ def measure_run(sc, run, settings: ResponseSettings = ResponseSettings()) -> dic
     """Measured response of one run on the rig: ``{"frequency_hz", "<quantity>":
     complex H, "coherence_<quantity>", "env"}`` (see the module text)."""
     from .env import make_env, resolve_run
+    from .simulation import USER_ERRORS, SimulationError, controller_failure, controller_force
+    check_settings(sc, settings)
     sc = _scenario_for(sc, settings)
     lines = settings.lines()
-    env = make_env(sc, resolve_run(sc, run), action="command", road=Multisine(lines, settings.velocity,
-                                                                               settings.ramp))
+    index = resolve_run(sc, run)
+    env = make_env(sc, index, action="command", road=Multisine(lines, settings.velocity, settings.ramp))
     controller, loop = env.controller, env.force_loop
-    controller.reset()
+    k, dt = 0, sc.sim.control_timestep
+    try:      # a user controller that raises or returns no real number: its run ends (exit 3), as in `run`
+        controller.reset()
+    except USER_ERRORS as exc:
+        raise controller_failure(sc, env.run_name, sc.controllers[index].kind, 0, dt, exc) from exc
     if loop is not None:
         loop.reset()
     ts = env.reset()
+    t = 0.0
     while not ts.last():
-        f = controller(ts.observation)
+        t = float(ts.observation["t"])   # the start of the step taken now
+        try:
+            f = controller(ts.observation)
+            if not isinstance(f, float):
+                f = controller_force(f)
+        except USER_ERRORS as exc:
+            raise controller_failure(sc, env.run_name, sc.controllers[index].kind, k, dt, exc) from exc
         ts = env.step([loop(f, ts.observation) if loop is not None else f])
-    if env.ended_by != "time":
-        raise RuntimeError(f"scenario {sc.name!r}, run {env.run_name!r}: the response run ended by "
-                           f"{env.ended_by} (lower the road velocity amplitude)")
+        k += 1
+    if env.ended_by != "time":   # a diverged run, as `run` reports it (the CLI: exit 3)
+        raise SimulationError(f"scenario {sc.name!r}, run {env.run_name!r}: the response run {env.ended_by} in the "
+                              f"control step from t = {t:.4f} s on the multisine road (--velocity "
+                              f"{settings.velocity:g} m/s per line)")
     cols = env.task.columns(env.physics, np.zeros(env.n_steps + 1))
-    dt = sc.sim.control_timestep
     start = int(round(settings.settle / dt))
     seg = int(round(settings.period / dt))
     x = cols["z_r"][start:start + settings.n_periods * seg]
@@ -289,17 +376,18 @@ def response_figure(responses: dict, title: str) -> bytes:
 
 
 def write_response(sc, responses: dict, settings: ResponseSettings, out: Path, wall_time: float) -> list[Path]:
-    """response.csv, response.png and manifest.json into ``out``, each atomically."""
-    from .fileio import csv_text, json_text, versions, write_files
+    """response.csv, response.png and manifest.json: the folder ``out`` put in place whole."""
+    from .fileio import csv_text, json_text, versions
+    from .staging import write_folder
     from .scenario import scenario_hash
     header = ["run", "quantity", "source", "frequency_hz", "magnitude", "phase_deg", "coherence"]
-    manifest = {"scenario": sc.name, "scenario_file": sc.source, "scenario_sha256": scenario_hash(sc),
+    manifest = {"command": "response", "scenario": sc.name, "scenario_file": sc.source, "scenario_sha256": scenario_hash(sc),
                 "settings": asdict(settings), "lines_hz": [float(f) for f in settings.lines()],
                 "units": QUANTITIES, "analytic": {k: v["analytic"] is not None for k, v in responses.items()},
                 "wall_time_s": round(wall_time, 3), "versions": versions()}
-    return write_files(out, {"response.csv": csv_text(header, response_rows(responses)),
-                             "response.png": response_figure(responses, sc.name),
-                             "manifest.json": json_text(manifest)})
+    return write_folder(out, {"response.csv": csv_text(header, response_rows(responses)),
+                              "response.png": response_figure(responses, sc.name),
+                              "manifest.json": json_text(manifest)}, "response")
 
 
 def add_cli(subparsers) -> None:
@@ -338,13 +426,16 @@ def cli_main(args: argparse.Namespace) -> int:
                                     n_periods=args.periods, velocity=args.velocity)
     except ValueError as exc:
         raise ScenarioError([str(exc)]) from None
+    check_settings(sc, settings)
     runs = args.runs.split(",") if args.runs else None
     unknown = [r for r in runs or [] if r not in sc.run_names()]
     if unknown:
         raise ScenarioError([f"--runs: unknown run(s) {unknown}; runs: {', '.join(sc.run_names())}"])
+    out = args.out if args.out is not None else Path("runs") / f"{sc.name}_response"
+    from .staging import check_out_dir
+    check_out_dir(out, "response")
     t0 = time.perf_counter()
     responses = frequency_responses(sc, settings, runs)
-    out = args.out if args.out is not None else Path("runs") / f"{sc.name}_response"
     files = write_response(sc, responses, settings, out, time.perf_counter() - t0)
     for run, both in responses.items():
         m = both["measured"]

@@ -16,7 +16,39 @@ from ..scenario import apply_overrides
 from ..tomlio import read_toml
 
 __all__ = ["validation_messages", "one_line", "read_study", "add_study_arguments", "progress_log",
-           "manifest_base", "unique_keys"]
+           "manifest_base", "unique_keys", "MAX_POPULATION", "MAX_EVALUATIONS", "MAX_TUNED", "count",
+           "check_size"]
+
+# ---- study sizes ---------------------------------------------------------------
+# Every size a study file sets is bounded, so that a typing slip (1e5 for 1e2) is a
+# one-line error naming the key and the limit, not an hour of work or a MemoryError.
+# The limits are far above what a real study asks (the shipped ones in brackets).
+
+#: Most individuals of one optimiser generation (league, optimise) [8-16]: pymoo's
+#: duplicate elimination and NSGA-II's sorting hold population^2 distances
+#: (1000: 8 MB; 1e5: 75 GiB).
+MAX_POPULATION = 1000
+#: Most evaluations of one optimisation, population x (generations + 1) (optimise; the
+#: league per tuned scheme) [40-144]: each evaluation is a simulation (the league: one
+#: per training road) and its result is kept for the report.
+MAX_EVALUATIONS = 100_000
+#: Most tuned variables of one optimisation [1-5]: a search over more is not one a
+#: population of MAX_POPULATION can explore.
+MAX_TUNED = 100
+
+
+def count(n: float) -> str:
+    """A count for a message: ``40``, ``1.5e5``, ``1e10``."""
+    if abs(n) < 1e5 and float(n).is_integer():
+        return str(int(n))
+    return f"{n:.3g}".replace("e+0", "e").replace("e+", "e")
+
+
+def check_size(what: str, n: float, limit: float, unit: str = "") -> None:
+    """Refuse a study size above its limit (in a validator): ``<what> = <n> <unit>; at most <limit>``."""
+    if n > limit:
+        unit = f" {unit}" if unit else ""
+        raise ValueError(f"{what} = {count(n)}{unit}; at most {count(limit)}")
 
 
 def unique_keys(items) -> None:

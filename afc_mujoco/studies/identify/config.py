@@ -16,7 +16,7 @@ from pydantic import Field, PositiveFloat, PrivateAttr, field_validator, model_v
 from ...errors import ScenarioError
 from ...scenario import Scenario, load_scenario, scenario_hash
 from ...strict import Strict
-from ..common import read_study
+from ..common import check_size, count, read_study
 
 __all__ = ["INPUTS", "OUTPUTS", "UNITS", "METHODS", "RoadRecord", "NoiseConfig", "DataConfig", "NetworkConfig",
            "BPConfig", "PSOConfig", "TrainingConfig", "OutputConfig", "IdentifyStudy", "load_identify_study",
@@ -27,6 +27,26 @@ INPUTS = ("z_r", "body_acc", "susp_defl")
 OUTPUTS = ("body_acc", "susp_defl")
 UNITS = {"z_r": "m", "body_acc": "m/s²", "susp_defl": "m"}
 METHODS = ("bp", "pso", "pso_bp")
+
+# Sizes (the shipped study, scenarios/studies/ch4_identify_utm_rig_150kg.toml, in brackets):
+# generous for a real study, and a one-line error for a slip that would take hours or
+# more memory than the machine has.
+#: Most hidden neurons [3, the seed's]: a network of 1e8 asked for 1 TiB (the swarm of weight vectors).
+MAX_HIDDEN = 1000
+#: Largest swarm [50, the seed's].
+MAX_PARTICLES = 10_000
+#: Most loss evaluations per method and seed [10 000]: BP keeps one curve point per evaluation.
+MAX_TRAINING_EVALUATIONS = 1_000_000
+#: Most training seeds [5], and most comparison budgets [3].
+MAX_SEEDS = 100
+MAX_BUDGETS = 100
+#: Most loss evaluations of every seed, per method [50 000]: the curves kept for the report.
+MAX_CURVE_POINTS = 10_000_000
+#: Largest hidden-layer activation array, particles x training pairs x hidden neurons
+#: [50 x 1 400 x 3]: PSO evaluates the whole swarm over the data at once (200 MB in float64).
+MAX_ACTIVATIONS = 25_000_000
+#: Most road records [2].
+MAX_ROADS = 100
 
 
 class RoadRecord(Strict):
@@ -47,7 +67,7 @@ class NoiseConfig(Strict):
 
 
 class DataConfig(Strict):
-    roads: list[RoadRecord] = Field(..., min_length=1)
+    roads: list[RoadRecord] = Field(..., min_length=1, max_length=MAX_ROADS)
     sample_time: PositiveFloat = Field(0.01, description="DAQ sampling period [s]: a multiple of the control period")
     test_fraction: float = Field(0.3, ge=0, lt=1, description="held-out last fraction of each training road")
 
@@ -65,7 +85,7 @@ class DataConfig(Strict):
 
 
 class NetworkConfig(Strict):
-    hidden: int = Field(3, ge=1, description="hidden neurons (the seed: 3)")
+    hidden: int = Field(3, ge=1, le=MAX_HIDDEN, description="hidden neurons (the seed: 3)")
     range_margin: float = Field(0.1, ge=0, description="normalisation range: training min/max widened by this fraction of the span")
 
 
@@ -75,7 +95,7 @@ class BPConfig(Strict):
 
 
 class PSOConfig(Strict):
-    n_particles: int = Field(50, ge=2, description="swarm size (seed: 50)")
+    n_particles: int = Field(50, ge=2, le=MAX_PARTICLES, description="swarm size (seed: 50)")
     c1: float = Field(1.25, ge=0, description="self-confidence factor (seed: 1.25)")
     c2: float = Field(1.25, ge=0, description="swarm-confidence factor (seed: 1.25)")
     w: float = Field(0.35, ge=0, description="inertia (seed: 0.35)")
@@ -85,9 +105,12 @@ class PSOConfig(Strict):
 
 class TrainingConfig(Strict):
     methods: list[Literal["bp", "pso", "pso_bp"]] = Field(["bp", "pso", "pso_bp"], min_length=2)
-    seeds: list[int] = Field([0, 1, 2, 3, 4], min_length=1, description="training seeds (models saved for the first)")
-    evaluations: int = Field(10000, ge=1, description="loss evaluations over the training data per method and seed")
-    budgets: list[int] = Field(default_factory=list, description="comparison budgets [evaluations] (default: 1/20, 1/4, 1 of the total)")
+    seeds: list[int] = Field([0, 1, 2, 3, 4], min_length=1, max_length=MAX_SEEDS,
+                             description="training seeds (models saved for the first)")
+    evaluations: int = Field(10000, ge=1, le=MAX_TRAINING_EVALUATIONS,
+                             description="loss evaluations over the training data per method and seed")
+    budgets: list[int] = Field(default_factory=list, max_length=MAX_BUDGETS,
+                               description="comparison budgets [evaluations] (default: 1/20, 1/4, 1 of the total)")
     pso_bp_split: float = Field(0.2, gt=0, lt=1, description="pso_bp: fraction of the budget spent by PSO")
 
     @field_validator("methods")
@@ -105,6 +128,12 @@ class TrainingConfig(Strict):
         if len(set(v)) != len(v) or any(s < 0 for s in v):
             raise ValueError("must be distinct and >= 0")
         return v
+
+    @model_validator(mode="after")
+    def _bounded(self):
+        check_size("evaluations × len(seeds)", self.evaluations * len(self.seeds),
+                   MAX_CURVE_POINTS, "loss evaluations per method")
+        return self
 
     def budget_list(self) -> list[int]:
         if self.budgets:
@@ -170,6 +199,7 @@ def load_identify_study(path: str | Path, overrides: list[str] | None = None) ->
     study = read_study(path, overrides, IdentifyStudy)
     study._source, study._base_dir = str(path), path.parent.resolve()
     errors, scenarios = [], []
+    train_pairs = 0
     for i, road in enumerate(study.data.roads):
         where = f"{path}: data.roads.{i} ({road.name})"
         try:
@@ -188,7 +218,15 @@ def load_identify_study(path: str | Path, overrides: list[str] | None = None) ->
                           f"road {road.name!r}'s control period {sc.sim.control_timestep} s")
         elif sc.n_control_steps // round(ratio) < 10:
             errors.append(f"{where}: fewer than 10 samples at data.sample_time {study.data.sample_time} s")
+        else:
+            pairs = sc.n_control_steps // round(ratio)
+            train_pairs += 0 if road.test_only else int(pairs * (1.0 - study.data.test_fraction))
         scenarios.append(sc)
+    size = study.pso.n_particles * train_pairs * study.network.hidden
+    if not errors and size > MAX_ACTIVATIONS:
+        errors.append(f"{path}: pso.n_particles × network.hidden × training pairs (data.roads at data.sample_time) = "
+                      f"{study.pso.n_particles} × {study.network.hidden} × {count(train_pairs)} = {count(size)} "
+                      f"activations; at most {count(MAX_ACTIVATIONS)} (PSO evaluates the swarm over the data at once)")
     if errors:
         raise ScenarioError(errors)
     study._scenarios = scenarios

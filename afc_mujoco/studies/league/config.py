@@ -14,17 +14,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Optional
 
+import numpy as np
 from pydantic import Field, PositiveFloat, field_validator, model_validator
 
 from ...errors import ScenarioError
 from ...metrics import METRIC_KEYS
-from ...scenario import apply_overrides, parse_scenario
+from ...scenario import apply_overrides, make_scenario_road, parse_scenario
 from ...strict import Strict
 from ...tomlio import toml_value
-from ..common import read_study, unique_keys
+from ..common import MAX_EVALUATIONS, MAX_POPULATION, MAX_TUNED, check_size, count, read_study, unique_keys
 
 __all__ = ["LIMIT_METRICS", "SCORE_METRICS", "Gain", "Scheme", "RoadCase", "Plant", "Tuning", "Claim",
-           "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL"]
+           "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL", "DrivenRoad", "driven_road", "same_road"]
 
 #: What a limit may bound: every metric but lift-off time, and the peak force command
 #: |f_cmd| [N] (the controller's demand, before the strut; "command within range").
@@ -35,8 +36,16 @@ SCORE_METRICS = ("body_disp_rms", "body_disp_peak", "body_acc_rms", "body_acc_pe
 NAME = r"^[A-Za-z0-9_.-]+$"
 #: The plant as designed (no change); always evaluated, first.
 NOMINAL = "nominal"
-#: Road kinds drawn from a seed: the same table with another seed is another road.
-RANDOM_ROADS = ("iso8608",)
+# Sizes (see afc_mujoco.studies.common for MAX_POPULATION, MAX_EVALUATIONS per tuned scheme
+# and MAX_TUNED gains per scheme).  The shipped leagues in brackets.
+#: Most training or test roads [3 and 9]: each is validated, and run by every scheme.
+MAX_ROADS = 100
+#: Most plant changes [4] and schemes [15]: every scheme runs every test road under each plant.
+MAX_PLANTS = 100
+MAX_SCHEMES = 100
+#: Most simulations of one league (tuning, reference, checks and test runs) [~2500]: each
+#: one's metrics are kept for league.csv and the report.
+MAX_SIMULATIONS = 1_000_000
 
 
 def is_afc(kind: str) -> bool:
@@ -70,7 +79,8 @@ class Gain(Strict):
 class Scheme(Strict):
     name: str = Field(..., pattern=NAME, description="run name in the league")
     controller: dict = Field(..., description="the [[controllers]] table of the scheme (kind and fixed keys)")
-    tune: list[Gain] = Field(default_factory=list, description="tuned keys; none: run as given (a reference)")
+    tune: list[Gain] = Field(default_factory=list, max_length=MAX_TUNED,
+                             description="tuned keys; none: run as given (a reference)")
     note: str = ""
 
     @field_validator("controller")
@@ -123,6 +133,12 @@ class Tuning(Strict):
                                                 description="metric -> weight of its ratio to passive")
     penalty: PositiveFloat = Field(100.0, description="objective of a failed evaluation")
 
+    @model_validator(mode="after")
+    def _bounded(self):
+        check_size("population × (generations + 1)", self.budget, MAX_EVALUATIONS, "evaluations per scheme")
+        check_size("population", self.population, MAX_POPULATION, "individuals per generation")
+        return self
+
     @field_validator("objective")
     @classmethod
     def _metrics(cls, v):
@@ -155,10 +171,10 @@ class LeagueSuite(Strict):
     base: dict = Field(default_factory=dict, description="scenario keys shared by every case (sim, rig, actuator...)")
     tuning: Tuning = Tuning()
     limits: dict[str, PositiveFloat] = Field(default_factory=dict, description="metric -> upper bound")
-    train: list[RoadCase] = Field(..., min_length=1)
-    test: list[RoadCase] = Field(..., min_length=1)
-    plants: list[Plant] = Field(default_factory=list)
-    schemes: list[Scheme] = Field(..., min_length=2)
+    train: list[RoadCase] = Field(..., min_length=1, max_length=MAX_ROADS)
+    test: list[RoadCase] = Field(..., min_length=1, max_length=MAX_ROADS)
+    plants: list[Plant] = Field(default_factory=list, max_length=MAX_PLANTS)
+    schemes: list[Scheme] = Field(..., min_length=2, max_length=MAX_SCHEMES)
     claim: Claim = Claim()
     figures: bool = True
 
@@ -190,7 +206,22 @@ class LeagueSuite(Strict):
             raise ValueError(f"plants: {NOMINAL!r} is the unchanged plant, always run; pick another name")
         if not any(s.kind == "passive" for s in self.schemes):
             raise ValueError("schemes: needs a passive scheme (the reference of every ratio)")
+        n = self.simulations
+        if n > MAX_SIMULATIONS:
+            tuned = sum(1 for s in self.schemes if s.tune)
+            raise ValueError(f"{tuned} tuned schemes × {self.tuning.budget} evaluations × {len(self.train)} "
+                             f"training roads + {len(self.schemes)} schemes × {len(self.test)} test roads × "
+                             f"{len(self.plants) + 1} plants = {count(n)} simulations; "
+                             f"at most {count(MAX_SIMULATIONS)}")
         return self
+
+    @property
+    def simulations(self) -> int:
+        """Simulations of the whole league: tuning, the passive reference and each scheme's check on
+        the training roads, and every scheme on every test road under every plant."""
+        tuned = sum(1 for s in self.schemes if s.tune)
+        return (tuned * self.tuning.budget * len(self.train) + (1 + len(self.schemes)) * len(self.train)
+                + len(self.schemes) * len(self.test) * (len(self.plants) + 1))
 
 
 @dataclass
@@ -256,10 +287,58 @@ def _nominal(base: dict, key: str) -> float:
     raise ValueError(f"{key}: no nominal value (rig.<parameter> or actuator.params.<parameter> of the base)")
 
 
-def _same_road(a: tuple, b: tuple) -> bool:
-    """Same validated road (kind and parameters); a random road only with the same seed too."""
-    (ka, pa, sa), (kb, pb, sb) = a, b
-    return ka == kb and pa == pb and (ka not in RANDOM_ROADS or sa == sb)
+#: Most samples of the common time grid on which two roads' profiles are compared.
+OVERLAP_SAMPLES = 200_001
+#: Two profiles closer than this fraction of their peak over the common grid are one road.
+OVERLAP_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class DrivenRoad:
+    """The road one case drives, as generated: the profile object (kind, every parameter with
+    its default filled in, the effective seed), how long it is driven [s] and the physics
+    timestep it is sampled at [s]."""
+
+    road: object
+    duration: float
+    timestep: float
+
+
+def driven_road(sc) -> DrivenRoad:
+    """The road a validated scenario drives (:func:`afc_mujoco.scenario.make_scenario_road`)."""
+    return DrivenRoad(make_scenario_road(sc), sc.duration, sc.sim.timestep)
+
+
+def same_road(a: DrivenRoad, b: DrivenRoad) -> str | None:
+    """Why two cases drive the same road over the time both run, or None.
+
+    Two checks, because a file can spell one road two ways.  The profile objects equal:
+    the same kind and every parameter, defaults and the effective seed included (a road-level
+    ``seed`` or the case's), so bit for bit the same profile; the scenario's duration is not
+    one of them, so a shorter run drives a prefix of the longer one.  Else the profiles
+    (z and dz/dt) sampled on a common grid over the shorter run: equal to round-off there
+    and not zero throughout, the shorter run drives what the longer one drove (the rig is
+    causal), whatever the parameters say (a ``three_bumps`` of one height is a ``bump``).
+    """
+    try:
+        equal = bool(a.road == b.road)
+    except (TypeError, ValueError):   # a plugin road holding arrays: compare the profiles only
+        equal = False
+    if equal:
+        seed = getattr(a.road, "seed", None)
+        return f"the same {a.road.kind} road" + (f" (seed {seed})" if seed is not None else "")
+    horizon = min(a.duration, b.duration)
+    n = min(OVERLAP_SAMPLES, int(horizon / min(a.timestep, b.timestep)) + 1)
+    t = np.linspace(0.0, horizon, max(n, 2))
+    with np.errstate(all="ignore"):
+        za, zda, _ = a.road(t)
+        zb, zdb, _ = b.road(t)
+    peak = max(float(np.max(np.abs(za))), float(np.max(np.abs(zb))))
+    peak_d = max(float(np.max(np.abs(zda))), float(np.max(np.abs(zdb))))
+    if peak > 0 and np.max(np.abs(za - zb)) <= OVERLAP_TOLERANCE * peak \
+            and np.max(np.abs(zda - zdb)) <= OVERLAP_TOLERANCE * peak_d:
+        return f"the same profile over the first {horizon:g} s"
+    return None
 
 
 def load_league(path: str | Path, overrides: list[str] | None = None) -> League:
@@ -293,19 +372,19 @@ def load_league(path: str | Path, overrides: list[str] | None = None) -> League:
             errors.extend(exc.messages)
         return None
 
-    roads = {}
+    roads: dict[tuple[str, int], DrivenRoad] = {}
     for group, items in (("train", spec.train), ("test", spec.test)):
         for i, r in enumerate(items):
             sc = check(lambda: lg.raw(lg.passive, r), f"{group}.{i} ({r.name})")
             if sc is not None:
-                roads[(group, r.name)] = (sc.road.kind, json.dumps(sc.road_params(), sort_keys=True, default=str),
-                                          sc.road_seed())
-    for tr in spec.train:
-        for te in spec.test:
-            a, b = roads.get(("train", tr.name)), roads.get(("test", te.name))
-            if a is not None and b is not None and _same_road(a, b):
-                errors.append(f"{src}: test: road {te.name!r} is the training road {tr.name!r}: "
-                              "train and test roads must not overlap")
+                roads[(group, i)] = driven_road(sc)
+    for i, tr in enumerate(spec.train):
+        for j, te in enumerate(spec.test):
+            a, b = roads.get(("train", i)), roads.get(("test", j))
+            why = same_road(a, b) if a is not None and b is not None else None
+            if why:
+                errors.append(f"{src}: test.{j} ({te.name}): drives the training road train.{i} ({tr.name}): "
+                              f"{why}; train and test roads must not overlap")
     strut = next((s for s in spec.schemes if s.kind != "passive"), lg.passive)
     for name in list(plants)[1:]:
         check(lambda: lg.raw(strut, spec.train[0], name), f"plants ({name})")

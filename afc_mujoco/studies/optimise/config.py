@@ -20,13 +20,13 @@ from ...metrics import METRIC_KEYS
 from ...scenario import apply_overrides, parse_scenario
 from ...strict import Strict
 from ...tomlio import read_toml, toml_value
-from ..common import read_study, unique_keys
+from ..common import MAX_EVALUATIONS, MAX_POPULATION, MAX_TUNED, check_size, read_study, unique_keys
 
 __all__ = ["OBJECTIVE_METRICS", "Variable", "ChoiceConfig", "OptimiseStudy", "EvalJob", "LoadedStudy",
            "load_optimise_study", "match_run"]
 
-#: Most evaluations of one study (population x (generations + 1)); the shipped ones use ~150.
-MAX_EVALUATIONS = 100_000
+# MAX_EVALUATIONS (population x (generations + 1); the shipped study uses 144), MAX_POPULATION
+# and MAX_TUNED: see afc_mujoco.studies.common.
 
 #: Metrics that can be minimised (lift_off_time is "larger is better" and often undefined).
 OBJECTIVE_METRICS = tuple(k for k in METRIC_KEYS if k != "lift_off_time")
@@ -83,7 +83,7 @@ class OptimiseStudy(Strict):
     seed: int = Field(0, ge=0, description="seed of NSGA-II")
     population: int = Field(16, ge=4, description="NSGA-II population size")
     generations: int = Field(8, ge=1, description="offspring generations after the initial population")
-    variables: list[Variable] = Field(..., min_length=1)
+    variables: list[Variable] = Field(..., min_length=1, max_length=MAX_TUNED)
     objectives: list[str] = Field(["body_acc_rms", "susp_defl_peak", "dynamic_tyre_load_ratio"], min_length=2)
     penalty: PositiveFloat = Field(1.0e6, description="every objective of a failed evaluation")
     compare: list[str] = Field(["passive", "pid"], description="runs written beside the chosen one (base runs or kinds)")
@@ -101,9 +101,9 @@ class OptimiseStudy(Strict):
 
     @model_validator(mode="after")
     def _bounded(self):
-        n = self.population * (self.generations + 1)
-        if n > MAX_EVALUATIONS:
-            raise ValueError(f"population x (generations + 1) = {n:.3g} evaluations; at most {MAX_EVALUATIONS}")
+        check_size("population × (generations + 1)", self.population * (self.generations + 1), MAX_EVALUATIONS,
+                   "evaluations")
+        check_size("population", self.population, MAX_POPULATION, "individuals per generation")
         return self
 
     @field_validator("variables")

@@ -121,6 +121,9 @@ class Range(Strict):
             raise ValueError("give exactly one of `step` and `num`")
         if self.step is not None:
             n = (self.stop - self.start) / self.step if self.step else -1
+            if not math.isfinite(n):   # a step so small the count overflows: far above MAX_CASES
+                raise ValueError(f"(stop - start) / step = ({self.stop} - {self.start}) / {self.step} values; "
+                                 f"at most {MAX_CASES} cases in one sweep")
             if n < 0 or abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
                 raise ValueError(f"stop ({self.stop}) is not start ({self.start}) + a whole number of steps ({self.step})")
         return self
@@ -232,7 +235,8 @@ def _loc(parts) -> str:
 def _format(exc: ValidationError, source: str) -> list[str]:
     lines = []
     for err in exc.errors():
-        msg = {"extra_forbidden": "unknown key", "union_tag_not_found": "missing `dist`"}.get(err["type"], err["msg"])
+        msg = {"extra_forbidden": "unknown key", "union_tag_not_found": "missing `dist`"}.get(
+            err["type"], err["msg"].removeprefix("Value error, "))
         lines.append(f"{source}: {_loc(tuple(err['loc']))}: {msg}")
     return lines
 
