@@ -29,6 +29,7 @@ def test_an_unknown_environment_value_is_one_line_exit_2(tmp_path, capsys, monke
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_mujoco_gl_in_upper_case_is_the_back_end_it_names(tmp_path):
     # In a fresh process: dm_control reads MUJOCO_GL once, at its import.
     env = {**os.environ, "MUJOCO_GL": "DISABLE"}

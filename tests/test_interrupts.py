@@ -24,6 +24,8 @@ PROGRAM = Path(sys.executable).with_name("afc-mujoco")
 #: How long the workers of an interrupted study may outlive the interrupt [s] (the issue's bound).
 GRACE = 2.0
 
+pytestmark = pytest.mark.slow       # real processes and signals
+
 
 def _marked(mark: str) -> list[int]:
     """Pids of the live processes whose environment holds ``mark``."""

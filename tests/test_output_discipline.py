@@ -219,6 +219,7 @@ def test_a_manifest_that_is_a_link_is_no_manifest(tmp_path):
 
 # ---- every command's folder: staged whole, its manifest names it, no link followed -------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", sorted(FOLDER_COMMANDS))
 def test_every_command_replaces_only_its_own_folder_whole_never_through_a_link(tmp_path, capsys, command):
     d = _files(tmp_path)
@@ -258,6 +259,7 @@ def _train_fnafc(d, out):
 FILE_COMMANDS = {"tune-force": _tune_force, "train-fnafc": _train_fnafc}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", sorted(FILE_COMMANDS))
 def test_a_single_file_output_is_never_written_through_a_planted_link(tmp_path, capsys, command):
     out_dir = tmp_path / "out"
@@ -285,6 +287,7 @@ def test_a_folder_given_as_an_output_file_is_refused_before_anything_runs(tmp_pa
     assert os.listdir(out) == [] and not [n for n in os.listdir(tmp_path) if n.endswith(".tmp")]
 
 
+@pytest.mark.slow
 def test_an_identify_model_file_is_written_inside_the_staged_folder_only(tmp_path, capsys):
     d = _files(tmp_path)
     out = d / "out"
@@ -317,6 +320,7 @@ def test_a_study_write_error_names_the_path_and_keeps_the_previous_folder(tmp_pa
     assert not [n for n in os.listdir(d) if STAGING_MARK in n]
 
 
+@pytest.mark.slow
 def test_a_file_size_limit_is_one_line_exit_4_in_a_real_process(tmp_path):
     d = _files(tmp_path)
     out = d / "out"
