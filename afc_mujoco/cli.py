@@ -22,8 +22,11 @@ from pathlib import Path
 __all__ = ["main"]
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; a study command's own arguments only for ``command`` (the one
+    being run): the others are listed by name and help without importing their modules."""
     from . import __version__
+    from .commands import STUDY_COMMANDS
     p = argparse.ArgumentParser(
         prog="afc-mujoco", description="Active Force Control of a quarter-car suspension rig in MuJoCo: "
         "run scenarios, studies and frequency responses.",
@@ -51,12 +54,13 @@ def _parser() -> argparse.ArgumentParser:
     tune.add_argument("--hysteresis", type=float, default=0.005, help="relay hysteresis, fraction of F_ref [0.005]")
     tune.add_argument("--duration", type=float, default=2.0, help="experiment length [s] [2]")
 
-    # Studies built on simulate(): each adds its own subcommand.
-    from . import train_fnafc
-    from .studies import identify, league, optimise, sweep
-    from . import response
-    for mod in (sweep, identify, optimise, league, train_fnafc, response):
-        mod.add_cli(sub)
+    # Studies built on simulate(): each adds its own subcommand, when it is the one being run.
+    import importlib
+    for name, study in STUDY_COMMANDS.items():
+        if name == command:
+            importlib.import_module(study.module).add_cli(sub)
+        else:
+            sub.add_parser(name, help=study.help, add_help=False)
 
     sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
     sub.add_parser("schema", help="print the scenario JSON schema")
@@ -291,7 +295,8 @@ def _main(argv: list[str] | None) -> int:
     # The recorder's own log lines would repeat, over several lines, a write error
     # that is reported here in one.
     os.environ.setdefault("RUST_LOG", "off")
-    args = _parser().parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    args = _parser(next((w for w in words if not w.startswith("-")), None)).parse_args(argv)
     from .envvars import problems
     bad_env = problems()
     if bad_env:

@@ -393,8 +393,8 @@ def write_response(sc, responses: dict, settings: ResponseSettings, out: Path, w
 def add_cli(subparsers) -> None:
     """Add the ``response`` subcommand to an argparse subparsers object."""
     d = ResponseSettings()
-    p = subparsers.add_parser("response", help="frequency response of every run: measured on the rig, "
-                                               "and the linear model where one exists",
+    from .commands import STUDY_COMMANDS
+    p = subparsers.add_parser("response", help=STUDY_COMMANDS["response"].help,
                               description="Transmissibility of body acceleration, suspension deflection and "
                                           "dynamic tyre load from road displacement, per run: "
                                           "response.csv, response.png, manifest.json.")

@@ -200,7 +200,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
 
 def add_cli(subparsers) -> argparse.ArgumentParser:
     """Register ``train-fnafc`` on an argparse subparsers object (the lead's CLI)."""
-    p = subparsers.add_parser("train-fnafc", help="train FNAFC's mass network off-line on recorded rig data")
+    from .commands import STUDY_COMMANDS
+    p = subparsers.add_parser("train-fnafc", help=STUDY_COMMANDS["train-fnafc"].help)
     _arguments(p)
     p.set_defaults(func=cli_main)
     return p

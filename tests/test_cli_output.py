@@ -73,8 +73,24 @@ def test_version_and_python_m():
 
 
 def test_help_has_no_sphinx_markup():
-    text = _parser().format_help()
-    assert "``" not in text and ":func:" not in text and ":mod:" not in text
+    from afc_mujoco.commands import STUDY_COMMANDS
+    texts = [_parser().format_help()]
+    for name in STUDY_COMMANDS:        # each study's own help, as `afc-mujoco NAME --help` shows it
+        p = _parser(name)
+        sub = next(a for a in p._actions if a.dest == "command").choices[name]
+        texts.append(sub.format_help())
+    for text in texts:
+        assert "``" not in text and ":func:" not in text and ":mod:" not in text
+
+
+def test_every_study_command_is_listed_with_its_help_without_loading_it():
+    from afc_mujoco.commands import STUDY_COMMANDS
+    stub = next(a for a in _parser()._actions if a.dest == "command")
+    for name, study in STUDY_COMMANDS.items():
+        full = next(a for a in _parser(name)._actions if a.dest == "command")
+        helps = {c.dest: c.help for c in full._choices_actions}
+        assert helps[name] == study.help == {c.dest: c.help for c in stub._choices_actions}[name]
+        assert full.choices[name].get_default("func") is not None     # the study's own arguments
 
 
 def test_path_rule(tmp_path, monkeypatch):
@@ -95,7 +111,7 @@ def test_path_rule(tmp_path, monkeypatch):
 def test_commands_share_the_path_rule(tmp_path):
     assert _run("validate", "passive_step", cwd=tmp_path).returncode == 0
     assert _run("validate", "scenarios/examples/passive_step.toml", cwd=tmp_path).returncode == 0
-    args = _parser().parse_args(["train-fnafc", "passive_step"])   # --out has a default
+    args = _parser("train-fnafc").parse_args(["train-fnafc", "passive_step"])   # --out has a default
     assert args.out is None
 
 

@@ -9,8 +9,6 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.fft import irfft, next_fast_len
-from scipy.interpolate import PPoly, make_interp_spline
 
 from ..assets import data_dir
 from .base import Array, Road, _envelope, _param, _private, _zero_before, register_road
@@ -69,6 +67,8 @@ def _iso8608_profile(gd_n0: float, length: float, k_lo: int, k_hi: int, seed: in
     n = k / length
     amp = np.sqrt(2.0 * gd_n0 * (n / _N0) ** -2.0 / length)
     phase = np.random.default_rng(seed).uniform(0.0, 2.0 * math.pi, k.size)
+    from scipy.fft import irfft, next_fast_len        # (here: imported when a road is made, not with the kind)
+    from scipy.interpolate import PPoly, make_interp_spline
     m = next_fast_len(int(math.ceil(_POINTS_PER_WAVELENGTH * k_hi)))
     spec = np.zeros(m // 2 + 1, dtype=complex)
     spec[k] = 0.5 * m * amp * np.exp(1j * phase)

@@ -9,7 +9,6 @@ from dataclasses import MISSING, dataclass
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline
 
 from .base import Array, Road, RoadError, _param, _private, register_road
 
@@ -22,12 +21,13 @@ MAX_ROWS = 2_000_000
 MAX_FIELD = 100
 
 
-def _rest_spline(tau: Array, z: Array) -> tuple[BSpline, BSpline, BSpline]:
+def _rest_spline(tau: Array, z: Array) -> tuple["BSpline", "BSpline", "BSpline"]:
     """Quintic interpolating spline with ż = z̈ = 0 at both ends, and its two derivatives.
 
     Quintic, not cubic: a cubic spline can clamp only ż at an end, so z̈ would jump
     where the road starts and ends; with both held at 0 the road is C² throughout.
     """
+    from scipy.interpolate import make_interp_spline   # (here: scipy.interpolate costs 0.4 s to import)
     rest = [(1, 0.0), (2, 0.0)]
     spline = make_interp_spline(tau, z, k=5, bc_type=(rest, rest))
     return spline, spline.derivative(1), spline.derivative(2)

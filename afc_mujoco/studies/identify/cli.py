@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ... import assets
+from ...commands import STUDY_COMMANDS
 from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
 from .config import load_identify_study
@@ -17,7 +18,7 @@ __all__ = ["add_cli", "cli_main"]
 
 def add_cli(subparsers) -> argparse.ArgumentParser:
     """Add the ``identify`` subcommand to an argparse subparsers object."""
-    p = subparsers.add_parser("identify", help="seed ch. 4: identify the rig with a 3-3-2 network, BP vs PSO",
+    p = subparsers.add_parser("identify", help=STUDY_COMMANDS["identify"].help,
                               description="Record the rig on the study's roads, train the network by BP and PSO "
                                           "over several seeds, compare at equal loss evaluations and write "
                                           "models, curves, plots and the report (scenarios/studies/README.md).")

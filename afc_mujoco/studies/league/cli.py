@@ -7,6 +7,7 @@ import shlex
 from pathlib import Path
 
 from ... import assets
+from ...commands import STUDY_COMMANDS
 from ...errors import ScenarioError
 from ..common import add_study_arguments, progress_log
 from ...staging import check_out_dir
@@ -20,7 +21,7 @@ __all__ = ["add_cli", "cli_main", "unmeetable"]
 
 def add_cli(subparsers) -> argparse.ArgumentParser:
     """Add the ``league`` subcommand to an argparse subparsers object."""
-    p = subparsers.add_parser("league", help="every scheme tuned under one budget, then compared on unseen roads",
+    p = subparsers.add_parser("league", help=STUDY_COMMANDS["league"].help,
                               description="Tune every scheme of a suite with the same optimiser, budget, objective "
                                           "and limits on its training roads, then evaluate the tuned gains on its "
                                           "test roads and plant changes (scenarios/README.md, League suites).")

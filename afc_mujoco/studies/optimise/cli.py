@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ... import assets
+from ...commands import STUDY_COMMANDS
 from ...errors import ScenarioError
 from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
@@ -18,7 +19,7 @@ __all__ = ["add_cli", "cli_main"]
 
 def add_cli(subparsers) -> argparse.ArgumentParser:
     """Add the ``optimise`` subcommand to an argparse subparsers object."""
-    p = subparsers.add_parser("optimise", help="NSGA-II (MOGA) search of a scheme's gains",
+    p = subparsers.add_parser("optimise", help=STUDY_COMMANDS["optimise"].help,
                               description="Multi-objective search of one run's gains (scenarios/studies/README.md): "
                                           "writes the Pareto front, every evaluation, the chosen gains as a "
                                           "ready-to-run scenario, plots and manifest.json.")

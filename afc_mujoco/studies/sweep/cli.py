@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ... import assets
+from ...commands import STUDY_COMMANDS
 from ...staging import check_out_dir
 from ..executors import EXECUTOR_HELP, study_executor
 from .config import case_overrides, load_sweep
@@ -17,7 +18,7 @@ __all__ = ["add_cli", "cli_main"]
 
 def add_cli(subparsers) -> None:
     """Add the ``sweep`` subcommand to an argparse subparsers object."""
-    p = subparsers.add_parser("sweep", help="robustness sweep: grid / Monte Carlo cases of a scenario",
+    p = subparsers.add_parser("sweep", help=STUDY_COMMANDS["sweep"].help,
                               description="Run every case of a sweep file (scenarios/sweeps/README.md) and "
                                           "write results.csv/.parquet, summary.md, plots and manifest.json.")
     p.add_argument("sweep", help="sweep TOML file, e.g. scenarios/sweeps/payload.toml")
