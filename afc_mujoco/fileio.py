@@ -26,7 +26,7 @@ from pathlib import Path
 
 from .tomlio import toml_value
 
-__all__ = ["atomic_write", "pyplot", "png_bytes", "csv_cell", "csv_text", "json_text",
+__all__ = ["atomic_write", "pyplot", "line_points", "LINE_POINTS", "png_bytes", "csv_cell", "csv_text", "json_text",
            "json_safe", "versions"]
 
 #: Resolution of every figure [dots per inch].
@@ -58,6 +58,34 @@ def pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+#: Most points a figure's line is drawn from: a longer series is drawn from its per-bin minima and
+#: maxima (:func:`line_points`).  2000 bins: more than the ~1200 pixel columns of the widest
+#: panel at :data:`DPI`, so the line is the full series' to the pixel.
+LINE_POINTS = 4000
+
+
+def line_points(t, y, max_points: int = LINE_POINTS):
+    """(t, y) of a line plot: the series itself when it has at most ``max_points`` samples, else
+    its minimum and maximum in each of ``max_points // 2`` equal runs of samples, in time order --
+    what a pixel column of the plot shows, so the line looks the same at a glance and keeps every
+    extreme, and a figure costs the same for a 10 s and a 300 s run.  NaN samples are skipped
+    within a run (a run of NaN alone is drawn as a gap)."""
+    import numpy as np
+    t = np.asarray(t)
+    y = np.asarray(y)
+    n = y.size
+    if n <= max_points:
+        return t, y
+    bins = max_points // 2
+    edges = np.linspace(0, n, bins + 1).astype(np.intp)
+    lo_val = np.where(np.isnan(y), np.inf, y)
+    hi_val = np.where(np.isnan(y), -np.inf, y)
+    i_lo = np.array([a + np.argmin(lo_val[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    i_hi = np.array([a + np.argmax(hi_val[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    idx = np.sort(np.stack([i_lo, i_hi], axis=1), axis=1).ravel()
+    return t[idx], y[idx]
 
 
 def png_bytes(fig, dpi: int = DPI) -> bytes:

@@ -39,7 +39,7 @@ from .rig.contract import TRACE_COLUMNS
 from .scenario import scenario_hash
 from .staging import StagedFolder
 
-__all__ = ["write_outputs", "manifest", "metrics_document", "timeseries_table", "trace_columns",
+__all__ = ["write_outputs", "manifest", "metrics_document", "timeseries_table", "timeseries_csv", "trace_columns",
            "half_car_manifest"]
 
 
@@ -143,23 +143,49 @@ def timeseries_table(result) -> tuple[list[str], list[str], np.ndarray]:
     return cols, names, np.vstack(blocks)
 
 
-def _csv(cols, names, values) -> str:
-    lines = ["run," + ",".join(cols)]
-    fmt = ",".join(["%.12g"] * len(cols))
-    for name, row in zip(names, values):
-        lines.append(name + "," + (fmt % tuple(row)).replace("nan", ""))
-    return "\n".join(lines) + "\n"
+def _arrow_table(cols, names, values):
+    """The long-format table as Arrow columns (NaN -- a run without that column -- as null)."""
+    import pyarrow as pa
+    by_column = np.ascontiguousarray(values.T)
+    return pa.table([pa.array(names, type=pa.string())]
+                    + [pa.array(by_column[j], from_pandas=True) for j in range(len(cols))], names=["run", *cols])
+
+
+def timeseries_csv(cols, names, values) -> bytes:
+    """timeseries.csv: a header line, then a row per run and sample, written by Arrow's columnar CSV
+    writer (~10x Python's formatting).  Every float is its shortest round-trip form (``0.1``,
+    ``1e-05`` written ``0.00001``, ``2.5e-07`` written ``2.5e-7``), so the file reads back bit for
+    bit; a cell a run has no value in (another run's signal) is empty; ``\n`` line ends, no quotes
+    (run names are ``[A-Za-z0-9_.-]``)."""
+    import io
+    import pyarrow.csv as pacsv
+    buf = io.BytesIO()
+    buf.write(("run," + ",".join(cols) + "\n").encode())
+    pacsv.write_csv(_arrow_table(cols, names, values), buf,
+                    pacsv.WriteOptions(include_header=False, quoting_style="none"))
+    return buf.getvalue()
 
 
 def _parquet(cols, names, values) -> bytes:
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise RuntimeError("timeseries = \"parquet\" needs pyarrow: pip install 'afc-mujoco[parquet]'") from None
+    import pyarrow as pa
+    import pyarrow.parquet as pq
     buf = pa.BufferOutputStream()
     pq.write_table(pa.table({"run": names, **{c: values[:, j] for j, c in enumerate(cols)}}), buf)
     return buf.getvalue().to_pybytes()
+
+
+def _figures(result) -> dict[str, bytes]:
+    """Every figure file of a run folder, in order: responses.png, force_tracking.png, learning.png,
+    then the input-shaping files (vibration.json, psd.png, mass_estimate.png) where they apply."""
+    from .report import force_tracking_figure, responses_figure
+    from .report_intelligent import signals_figure
+    from .report_shaping import shaping_files
+    files = {"responses.png": responses_figure(result)}
+    for name, png in (("force_tracking.png", force_tracking_figure(result)), ("learning.png", signals_figure(result))):
+        if png is not None:
+            files[name] = png
+    files.update(shaping_files(result))
+    return files
 
 
 def write_outputs(result, out_dir: Path, record: bool = True, models: dict | None = None) -> list[Path]:
@@ -168,6 +194,14 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
     :class:`~afc_mujoco.staging.OutputError` (one line naming the path) when a file
     cannot be written; ``out_dir`` is then as it was."""
     sc = result.scenario
+    cols, names, values = timeseries_table(result)
+    # The timeseries is formatted on another thread while the figures are drawn on this one (Arrow's
+    # writers release the GIL; matplotlib stays on one thread): the same bytes, the files in order.
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1, thread_name_prefix="afc-mujoco-timeseries") as pool:
+        table = pool.submit(_parquet if sc.output.timeseries == "parquet" else timeseries_csv, cols, names, values)
+        figures = _figures(result) if sc.output.figures else {}
+        table_bytes = table.result()
     with StagedFolder(out_dir) as stage:
         written = []
 
@@ -175,28 +209,13 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
             written.append(stage.write(name, data))
 
         put("metrics.json", json.dumps(metrics_document(result), indent=2) + "\n")
-        cols, names, values = timeseries_table(result)
-        if sc.output.timeseries == "parquet":
-            put("timeseries.parquet", _parquet(cols, names, values))
-        else:
-            put("timeseries.csv", _csv(cols, names, values))
+        put(f"timeseries.{sc.output.timeseries}", table_bytes)
         if result.comparison is not None:
             md, csv = result.comparison
             put("comparison.md", md)
             put("comparison.csv", csv)
-        if sc.output.figures:
-            from .report import force_tracking_figure, responses_figure
-            put("responses.png", responses_figure(result))
-            png = force_tracking_figure(result)
-            if png is not None:
-                put("force_tracking.png", png)
-            from .report_intelligent import signals_figure
-            png = signals_figure(result)
-            if png is not None:
-                put("learning.png", png)
-            from .report_shaping import shaping_files
-            for name, data in shaping_files(result).items():   # vibration.json, psd.png, mass_estimate.png
-                put(name, data)
+        for name, data in figures.items():
+            put(name, data)
         if record and sc.output.record:
             from .recording import write_recording
             from .staging import OutputError

@@ -7,7 +7,7 @@ import textwrap
 
 import numpy as np
 
-from .fileio import png_bytes, pyplot
+from .fileio import line_points, png_bytes, pyplot
 from .report_half_car import is_half_car as _half_car
 
 __all__ = ["responses_figure", "force_tracking_figure", "PANELS"]
@@ -53,7 +53,7 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     for i, (name, run) in enumerate(result.runs.items()):
         z_r = run.timeseries["z_r"]
         if not any(np.array_equal(z_r, d) for d in drawn):   # runs on one road share one line
-            road.plot(run.timeseries["t"], z_r, color="0.35", linewidth=1.0,
+            road.plot(*line_points(run.timeseries["t"], z_r), color="0.35", linewidth=1.0,
                       linestyle=styles[len(drawn) % len(styles)])
             drawn.append(z_r)
     road.set_ylabel("Road z_r [m]")
@@ -62,7 +62,7 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     for ax, (col, label) in zip(axes, PANELS):
         for i, (name, run) in enumerate(result.runs.items()):
             ts = run.timeseries
-            ax.plot(ts["t"], ts[col], linestyle=styles[i % len(styles)], linewidth=1.2, label=name)
+            ax.plot(*line_points(ts["t"], ts[col]), linestyle=styles[i % len(styles)], linewidth=1.2, label=name)
         linthresh = _symlog_threshold(result, col)
         if linthresh is not None:
             ax.set_yscale("symlog", linthresh=linthresh, linscale=1.5)
@@ -97,8 +97,8 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
     fig, axes = plt.subplots(len(runs), 1, figsize=(11, 2.4 * len(runs) + 0.6), sharex=True, squeeze=False)
     for ax, (name, run) in zip(axes[:, 0], runs):
         ts = run.timeseries
-        ax.plot(ts["t"], ts["f_cmd"], "-", linewidth=1.2, label="desired f_cmd")
-        ax.plot(ts["t"], ts["f_act"], ":", linewidth=1.4, label="actual f_act")
+        ax.plot(*line_points(ts["t"], ts["f_cmd"]), "-", linewidth=1.2, label="desired f_cmd")
+        ax.plot(*line_points(ts["t"], ts["f_act"]), ":", linewidth=1.4, label="actual f_act")
         rel = run.metrics.get("force_track_rms_rel")
         title = name + (f"  (RMS error {100 * rel:.1f} % of RMS command)" if rel is not None else "")
         ax.set_title(title, fontsize=9)

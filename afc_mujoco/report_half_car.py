@@ -20,7 +20,7 @@ import textwrap
 
 import numpy as np
 
-from .fileio import png_bytes, pyplot
+from .fileio import line_points, png_bytes, pyplot
 from .halfcar.contract import CORNERS, HalfCarParams, corner_name
 
 __all__ = ["is_half_car", "corner_result", "corners_result", "responses_figure", "force_tracking_figure",
@@ -94,7 +94,7 @@ def responses_figure(result, dpi: int = 110) -> bytes:
             z_r = run.timeseries[corner_name(corner, "z_r")]
             if any(np.array_equal(z_r, d) for d in drawn):   # runs on one road share one line
                 continue
-            road.plot(run.timeseries["t"], z_r, color=colour, linewidth=1.1,
+            road.plot(*line_points(run.timeseries["t"], z_r), color=colour, linewidth=1.1,
                       linestyle="-" if corner == "front" else "--", label=f"{corner} road")
             drawn.append(z_r)
     speed = result.scenario.rig.forward_speed(result.scenario.road)
@@ -106,8 +106,8 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     road.set_xlabel("Time [s]", fontsize=9)
     for ax, (col, label) in zip(axes, PANELS):
         for i, (name, run) in enumerate(result.runs.items()):
-            ax.plot(run.timeseries["t"], run.timeseries[col], linestyle=_STYLES[i % len(_STYLES)], linewidth=1.2,
-                    label=name)
+            ax.plot(*line_points(run.timeseries["t"], run.timeseries[col]), linestyle=_STYLES[i % len(_STYLES)],
+                    linewidth=1.2, label=name)
         if col.endswith("tyre_force"):
             corner = col.split("_")[0]
             p = HalfCarParams(**first.rig)
@@ -144,8 +144,10 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
     for row, (name, run) in zip(axes, runs):
         ts = run.timeseries
         for ax, corner in zip(row, CORNERS):
-            ax.plot(ts["t"], ts[corner_name(corner, "f_cmd")], "-", linewidth=1.2, label="desired f_cmd")
-            ax.plot(ts["t"], ts[corner_name(corner, "f_act")], ":", linewidth=1.4, label="actual f_act")
+            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_cmd")]), "-", linewidth=1.2,
+                    label="desired f_cmd")
+            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_act")]), ":", linewidth=1.4,
+                    label="actual f_act")
             rel = run.metrics.get(corner_name(corner, "force_track_rms_rel"))
             ax.set_title(f"{name}, {corner}" + (f"  (RMS error {100 * rel:.1f} % of RMS command)"
                                                   if rel is not None else ""), fontsize=9)

@@ -16,7 +16,7 @@ import re
 
 import numpy as np
 
-from .fileio import png_bytes, pyplot
+from .fileio import line_points, png_bytes, pyplot
 from .report_half_car import is_half_car as _half_car
 
 __all__ = ["SIGNAL_GROUPS", "signal_groups", "signals_figure"]
@@ -106,7 +106,7 @@ def signals_figure(result, dpi: int = 110) -> bytes | None:
                     y = np.abs(y)
                     top = max(top, float(np.max(y)))
                     y = np.where(y > 0.0, y, np.nan)
-                ax.plot(t, y, linewidth=0.9 if many else 1.2, label=None if many else c)
+                ax.plot(*line_points(t, y), linewidth=0.9 if many else 1.2, label=None if many else c)
             if log and top > 0.0:
                 ax.set_yscale("log")
                 ax.set_ylim(top * 1e-7, top * 3.0)   # seven decades: the decay, not round-off

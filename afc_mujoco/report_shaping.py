@@ -27,7 +27,7 @@ import json
 import numpy as np
 from scipy.signal import welch
 
-from .fileio import png_bytes, pyplot
+from .fileio import line_points, png_bytes, pyplot
 from .report_half_car import is_half_car as _half_car
 
 __all__ = ["psd", "rig_modes", "band_rms", "vibration_metrics", "psd_figure", "signal_figure",
@@ -148,7 +148,8 @@ def signal_figure(result, column: str = "mass_estimate", label: str = "Estimated
 
     fig, ax = plt.subplots(figsize=(10, 3.6))
     for i, (name, run) in enumerate(runs):
-        ax.plot(run.timeseries["t"], run.timeseries[column], linestyle=_STYLES[i % len(_STYLES)], label=name)
+        ax.plot(*line_points(run.timeseries["t"], run.timeseries[column]), linestyle=_STYLES[i % len(_STYLES)],
+                label=name)
     ax.set_xlabel("Time [s]")
     ax.set_ylabel(label)
     ax.grid(True, alpha=0.3)

@@ -3,8 +3,8 @@
 ``load_run(folder)`` rebuilds the :class:`~afc_mujoco.simulation.Result` that
 :func:`~afc_mujoco.simulate` returned when the folder was written: the
 scenario (from the manifest), every run's metrics (``metrics.json``, exact:
-JSON floats read back bit for bit), timeseries (``timeseries.parquet``
-exact, ``timeseries.csv`` to its 12 significant digits), rig values and
+JSON floats read back bit for bit), timeseries (``timeseries.parquet`` and
+``timeseries.csv`` exact: the CSV holds every float's shortest round-trip form), rig values and
 compiled model (recompiled from the scenario), the failed runs and the
 comparison table.  Wall times are the manifest's (rounded to 0.1 ms).  A half
 car's folder (``rig_kind = "half_car"``) reads back the same way, with the half

@@ -19,7 +19,7 @@ def _scenario(make_scenario, timeseries):
                          output={"figures": False, "record": False, "timeseries": timeseries})
 
 
-def _assert_same(loaded, result, exact):
+def _assert_same(loaded, result):
     assert scenario_hash(loaded.scenario) == scenario_hash(result.scenario)
     assert list(loaded.runs) == list(result.runs)
     for name, r in result.runs.items():
@@ -28,11 +28,8 @@ def _assert_same(loaded, result, exact):
         assert got.metrics == r.metrics                      # JSON floats read back exactly
         assert got.rig == r.rig
         assert list(got.timeseries) == list(r.timeseries)
-        for c, v in r.timeseries.items():
-            if exact:
-                np.testing.assert_array_equal(got.timeseries[c], v, err_msg=c)
-            else:   # timeseries.csv keeps 12 significant digits
-                np.testing.assert_allclose(got.timeseries[c], v, rtol=1e-11, atol=1e-15, err_msg=c)
+        for c, v in r.timeseries.items():      # either format reads back bit for bit
+            np.testing.assert_array_equal(got.timeseries[c], v, err_msg=c)
         assert got.model is not None
     assert loaded.comparison == result.comparison
     assert loaded.failed == result.failed
@@ -40,11 +37,9 @@ def _assert_same(loaded, result, exact):
 
 @pytest.mark.parametrize("timeseries", ["csv", "parquet"])
 def test_load_run_round_trip_equals_simulate(make_scenario, tmp_path, timeseries):
-    if timeseries == "parquet":
-        pytest.importorskip("pyarrow")
     result = simulate(_scenario(make_scenario, timeseries))
     write_outputs(result, tmp_path / "out", record=False)
-    _assert_same(load_run(tmp_path / "out"), result, exact=timeseries == "parquet")
+    _assert_same(load_run(tmp_path / "out"), result)
 
 
 def test_load_run_prefers_the_unchanged_scenario_file(tmp_path):
