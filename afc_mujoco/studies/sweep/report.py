@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -94,13 +93,10 @@ def results_csv(cols, rows) -> str:
     return csv_text(cols, rows)
 
 
-def results_parquet(cols, rows) -> bytes | None:
-    """Parquet bytes of the table, or None without pyarrow."""
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        return None
+def results_parquet(cols, rows) -> bytes:
+    """Parquet bytes of the table."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
     arrays = {}
     for j, c in enumerate(cols):
         col = [row[j] for row in rows]
@@ -242,11 +238,7 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
     sw, plot = result.sweep, result.sweep.spec.plot
     cols, rows = results_table(result)
     files: dict[str, bytes | str] = {"results.csv": results_csv(cols, rows)}
-    pq_bytes = results_parquet(cols, rows)
-    if pq_bytes is not None:
-        files["results.parquet"] = pq_bytes
-    else:
-        print("note: results.parquet skipped (pip install 'afc-mujoco[parquet]')", file=sys.stderr)
+    files["results.parquet"] = results_parquet(cols, rows)
     files["summary.md"] = summary_markdown(result, cols, rows)
     m = plot.metric
     files[f"{m}.png"] = _plot(result, cols, rows, m, axis_label(m, metric_unit(m) or _UNITS.get(m, "-")),
