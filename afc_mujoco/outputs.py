@@ -124,8 +124,9 @@ def metrics_document(result) -> dict:
     return doc
 
 
-def timeseries_table(result) -> tuple[list[str], list[str], np.ndarray]:
-    """(columns, run column, values) of the long-format timeseries."""
+def timeseries_table(result, every: int = 1) -> tuple[list[str], list[str], np.ndarray]:
+    """(columns, run column, values) of the long-format timeseries; ``every``: each run's every
+    n-th row only (rows 0, n, 2n, ...: ``[output] trace_every``)."""
     trace = trace_columns(result)
     extras = []
     for r in result.runs.values():
@@ -133,11 +134,11 @@ def timeseries_table(result) -> tuple[list[str], list[str], np.ndarray]:
     cols = list(trace) + extras
     blocks, names = [], []
     for name, r in result.runs.items():
-        n = len(r.timeseries["t"])
+        n = len(range(0, len(r.timeseries["t"]), every))
         block = np.full((n, len(cols)), np.nan)
         for j, c in enumerate(cols):
             if c in r.timeseries:
-                block[:, j] = r.timeseries[c]
+                block[:, j] = r.timeseries[c][::every]
         blocks.append(block)
         names += [name] * n
     return cols, names, np.vstack(blocks)
@@ -194,7 +195,7 @@ def write_outputs(result, out_dir: Path, record: bool = True, models: dict | Non
     :class:`~afc_mujoco.staging.OutputError` (one line naming the path) when a file
     cannot be written; ``out_dir`` is then as it was."""
     sc = result.scenario
-    cols, names, values = timeseries_table(result)
+    cols, names, values = timeseries_table(result, sc.output.trace_every)
     # The timeseries is formatted on another thread while the figures are drawn on this one (Arrow's
     # writers release the GIL; matplotlib stays on one thread): the same bytes, the files in order.
     from concurrent.futures import ThreadPoolExecutor

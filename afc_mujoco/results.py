@@ -6,7 +6,8 @@ scenario (from the manifest), every run's metrics (``metrics.json``, exact:
 JSON floats read back bit for bit), timeseries (``timeseries.parquet`` and
 ``timeseries.csv`` exact: the CSV holds every float's shortest round-trip form), rig values and
 compiled model (recompiled from the scenario), the failed runs and the
-comparison table.  Wall times are the manifest's (rounded to 0.1 ms).  A half
+comparison table.  Wall times are the manifest's (rounded to 0.1 ms).  A folder written with
+``[output] trace_every = n`` reads back its every n-th row (the metrics are of every row).  A half
 car's folder (``rig_kind = "half_car"``) reads back the same way, with the half
 car's columns (``halfcar.contract.TRACE_COLUMNS``), rig values
 (``HalfCarParams.as_dict()``) and comparison table.
@@ -266,11 +267,12 @@ def _is_number(v: str) -> bool:
 
 
 def _expected_rows(sc) -> int:
-    """Rows of a complete run's timeseries: one per control step, or per physics step (``output.trace``)."""
+    """Rows of a complete run's timeseries file: one per control step, or per physics step
+    (``output.trace``), every ``output.trace_every``-th of them."""
     n = sc.n_control_steps
     if not sc.rig.half_car and sc.output.trace == "physics" and sc.sim.n_sub_steps > 1:
-        return n * sc.sim.n_sub_steps + 1
-    return n + 1
+        n = n * sc.sim.n_sub_steps
+    return len(range(0, n + 1, sc.output.trace_every))
 
 
 def load_run(folder) -> "Result":

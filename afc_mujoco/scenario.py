@@ -126,6 +126,9 @@ class OutputConfig(Strict):
     trace: Literal["control", "physics"] = Field(
         "control", description="timeseries rows at every control step, or every physics step "
                                "(for slow control loops: metrics from the 1 kHz physics, not the 100 Hz samples)")
+    trace_every: int = Field(1, ge=1, le=1_000_000,
+                             description="the timeseries file keeps every n-th row (rows 0, n, 2n, ...) for long "
+                                         "runs; metrics, figures and the recording use every row")
 
 
 # ---- roads and controllers: one pydantic model per registered kind -----------

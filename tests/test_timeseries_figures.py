@@ -111,3 +111,31 @@ def test_a_long_runs_figure_plots_its_extremes_from_a_bounded_number_of_points(m
     for line in lines:      # each line is one series, drawn with its own extremes
         y = np.asarray(line.get_ydata())
         assert any(y.max() == s.max() and y.min() == s.min() for s in series)
+
+
+# ---- [output] trace_every: a decimated timeseries file ------------------------------------
+
+def test_trace_every_keeps_every_nth_row_in_the_file_and_every_row_elsewhere(tmp_path):
+    from afc_mujoco import load_run
+    from afc_mujoco.cli import main
+    text = ('name = "every"\nduration = 1.0\n[road]\nkind = "bump"\n[[controllers]]\nkind = "passive"\n'
+            '[[controllers]]\nkind = "skyhook"\n[output]\nrecord = false\nfigures = false\ntrace_every = {n}\n')
+    for n in (1, 7):
+        (tmp_path / f"s{n}.toml").write_text(text.format(n=n))
+        assert main(["run", str(tmp_path / f"s{n}.toml"), "--out", str(tmp_path / f"out{n}")]) == 0
+    full, every = load_run(tmp_path / "out1"), load_run(tmp_path / "out7")
+    for name, run in full.runs.items():
+        assert every.runs[name].metrics == run.metrics                 # metrics of every row
+        for c, v in run.timeseries.items():
+            np.testing.assert_array_equal(every.runs[name].timeseries[c], v[::7], err_msg=c)
+        assert len(every.runs[name].timeseries["t"]) == len(range(0, 1001, 7))
+
+
+@pytest.mark.parametrize("value", [0, -3, 1.5, '"2"', "true", 2_000_000])
+def test_a_trace_every_that_is_no_whole_positive_number_is_refused(value):
+    from afc_mujoco.scenario import ScenarioError
+    import tomllib
+    raw = tomllib.loads(f'name = "x"\n[road]\nkind = "bump"\n[[controllers]]\nkind = "passive"\n'
+                        f'[output]\ntrace_every = {value}\n')
+    with pytest.raises(ScenarioError, match="output.trace_every"):
+        parse_scenario(raw)
