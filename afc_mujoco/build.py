@@ -15,6 +15,7 @@ actuator's structure.
 from __future__ import annotations
 
 import copy
+import functools
 
 from . import actuation, assets
 from .controllers import CONTROLLERS, ControlContext, make_controller
@@ -22,7 +23,9 @@ from .controllers.force_loop import ForceLoop
 from .rig import RigParams, compile_rig
 
 __all__ = ["nominal_rig", "plant_model", "plant_spec", "run_structure", "validate_rig", "controller_context", "make_run_controller",
-           "check_controllers", "run_parts", "PASSIVE"]
+           "check_controllers", "run_parts", "PASSIVE",
+           "rig_params", "rig_params_of", "rig_params_of_raw", "rig_units", "rig_record", "rig_manifest",
+           "describe_param_set", "RIG_UNITS"]
 
 #: Structure key of the passive run (no strut force).
 PASSIVE = ("none",)
@@ -144,3 +147,119 @@ def run_parts(sc, ctrl_cfg, force_loop=None, make_adapter=actuation.make_adapter
         loop = force_loop(adapter.model) if force_loop is not None else \
             ForceLoop(sc.force_loop, adapter.model, sc.sim.control_timestep, design=adapter.design)
     return model, adapter, controller, loop
+
+
+#: Unit of every compiled rig value :func:`rig_params` returns (both rig kinds; a half car's corner
+#: values ``front_<name>`` / ``rear_<name>`` take the unit of ``<name>``).  ``tyre_rest``: the static
+#: tyre compression L0 [m]; ``travel_limit``: the bump stops' +/- suspension travel [m] (None: off).
+RIG_UNITS = {"sprung_mass": "kg", "unsprung_mass": "kg", "k_s": "N/m", "b_s": "N s/m", "k_t": "N/m",
+             "gravity": "m/s^2", "tyre_rest": "m", "travel_limit": "m", "pitch_inertia": "kg m^2", "a": "m",
+             "b": "m"}
+
+
+def rig_units(values) -> dict[str, str]:
+    """``{name: unit}`` of the names in ``values`` (:data:`RIG_UNITS`)."""
+    return {k: RIG_UNITS[k.removeprefix("front_").removeprefix("rear_")] for k in values}
+
+
+@functools.lru_cache(maxsize=256)
+def _compiled_values(kind: str, mjcf: str, stamp: tuple, set_name: str | None, overrides: tuple) -> tuple:
+    # Cached by everything the values depend on (a sweep's or league's cases mostly share a rig; the
+    # MJCF's size and mtime ``stamp``: an edited file compiles again); a tuple of pairs, so no caller
+    # can change the cached values.
+    if kind == "half_car":
+        from .halfcar.model import compile_half_car, params_from_model
+        values = params_from_model(compile_half_car(mjcf, set_name, dict(overrides))).as_dict()
+    else:
+        values = RigParams.from_model(compile_rig(mjcf, set_name, dict(overrides))).as_dict()
+    return tuple(values.items())
+
+
+def rig_params_of(rig_cfg, base_dir=None) -> dict:
+    """The compiled values of the rig of a ``[rig]`` table (a :class:`~afc_mujoco.rig.config.RigConfig`,
+    MJCF paths relative to ``base_dir``): see :func:`rig_params`.  Raises ``RigError``."""
+    mjcf = assets.resolve_mjcf(rig_cfg.mjcf, base_dir)
+    try:
+        st = mjcf.stat()
+        stamp = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = ()   # the compile names the file
+    return dict(_compiled_values(rig_cfg.kind, str(mjcf), stamp, rig_cfg.set_name(),
+                                 tuple(sorted(rig_cfg.overrides().items()))))
+
+
+def rig_params(scenario) -> dict:
+    """The compiled values of the rig a scenario simulates -- its MJCF, parameter set and overrides,
+    read back from the compiled MuJoCo model -- as ``{name: value}`` (SI, units :data:`RIG_UNITS`).
+
+    A quarter car: ``sprung_mass``, ``unsprung_mass`` [kg] (subtree masses: payload bodies of the
+    MJCF count), ``k_s`` [N/m], ``b_s`` [N s/m], ``k_t`` [N/m], ``gravity`` [m/s^2], ``tyre_rest``
+    [m], ``travel_limit`` [m] or None.  A half car: the names of
+    :data:`afc_mujoco.halfcar.contract.PARAM_NAMES` and ``gravity``.  A payload fault adds its mass
+    during the run on top of these (``[[faults]]``).  ``scenario``: a validated
+    :class:`~afc_mujoco.scenario.Scenario`, or a scenario file (as ``afc-mujoco run`` takes it)."""
+    if not hasattr(scenario, "rig"):
+        from .scenario import load_scenario
+        scenario = load_scenario(scenario)
+    return rig_params_of(scenario.rig, scenario.base_dir)
+
+
+def rig_record(values: dict | None, kind: str | None = None) -> dict:
+    """What a manifest records of one rig: ``rig_kind``, ``rig`` (the values of :func:`rig_params`)
+    and ``rig_units`` (the unit of each)."""
+    if values is None:
+        return {"rig_kind": kind, "rig": None, "rig_units": {}}
+    kind = kind or ("half_car" if "pitch_inertia" in values else "quarter_car")
+    return {"rig_kind": kind, "rig": dict(values), "rig_units": rig_units(values)}
+
+
+def rig_manifest(scenario) -> dict:
+    """:func:`rig_record` of the scenario's rig (what a study's manifest.json records)."""
+    return rig_record(rig_params(scenario), scenario.rig.kind)
+
+
+def rig_params_of_raw(raw: dict | None, base_dir=None) -> dict | None:
+    """:func:`rig_params` of a scenario not yet validated -- a raw dict as a sweep's or league's
+    case builds it (its ``[rig]`` table only, MJCF relative to ``base_dir``) -- or None when that
+    table does not give a rig (the case's own validation reports why)."""
+    from .rig.model import RigError
+    from .rig.config import RigConfig
+    if not isinstance(raw, dict):
+        return None
+    table = dict(raw.get("rig") or {})
+    if "params" in table and "param_set" not in table:   # the old name (scenario.RENAMED)
+        table["param_set"] = table.pop("params")
+    try:
+        return rig_params_of(RigConfig.model_validate(table), base_dir)
+    except (ValueError, TypeError, RigError):
+        return None
+
+
+_NOTES = {"tyre_rest": "  (static tyre compression (m_s + m_u) g / k_t)"}
+
+
+def describe_param_set(name: str) -> str:
+    """``afc-mujoco list --rig NAME``: the compiled values (SI, with units) of the parameter set
+    ``NAME`` as ``[rig] param_set`` names it, on the kind's shipped scene (mjcf/rig.xml, a half car's
+    mjcf/half_car.xml); ``mjcf``: both scenes' own values.  Raises ``RigError`` (one line) for an
+    unknown name."""
+    from .halfcar import model as half_car
+    from .rig.config import RigConfig
+    from .rig.model import RigError, param_sets
+    kinds = [k for k, sets in (("quarter_car", param_sets()), ("half_car", half_car.param_sets()))
+             if name == "mjcf" or name in sets]
+    if not kinds:
+        raise RigError(f"list --rig: unknown parameter set {name!r}; known: {', '.join(param_sets())} (quarter "
+                       f"car), {', '.join(half_car.param_sets())} (half car), or \"mjcf\" (the scene's own values)")
+    lines = []
+    for kind in kinds:
+        cfg = RigConfig(kind=kind, param_set=name)
+        values = rig_params_of(cfg)
+        label = kind.replace("_", " ")
+        lines.append(f"{name} ({label}, compiled on mjcf/{cfg.mjcf}; SI):")
+        pad = max(len(k) for k in values)
+        for k, unit in rig_units(values).items():
+            v = values[k]
+            shown = "none (no bump stops)" if v is None else f"{v:.12g} {unit}" + _NOTES.get(k, "")
+            lines.append(f"  {k:<{pad}}  {shown}")
+    return "\n".join(lines)

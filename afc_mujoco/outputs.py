@@ -20,8 +20,9 @@ Files in the output folder (default ``runs/<scenario name>/``):
 ``mass_estimate.png`` the estimated mass of runs that learn it
 ``learning.png``      learning signals and learned parameters of the intelligent runs
 ``recording.rrd``     the rerun recording with its default blueprint
-``manifest.json``     versions, scenario hash, seed, wall time; a half car's
-                      ``rig_kind``, simulated parameters (``rig``) and road timing
+``manifest.json``     versions, scenario hash, seed, wall time; ``rig_kind``, the
+                      compiled rig's values (``rig``, SI, units ``rig_units``); a
+                      half car's road timing
 """
 
 from __future__ import annotations
@@ -66,10 +67,27 @@ def manifest(result) -> dict:
     }
     if sc.rig.half_car and result.runs:
         doc.update(half_car_manifest(result))
+    else:
+        record, own = _rig_values(result)
+        doc.update(record)
+        for k, values in own.items():
+            doc["runs"][k]["rig"] = values
     if failed:
         doc["runs"] = _in_scenario_order(sc, {**doc["runs"], **failed})
         doc["failed_runs"] = list(failed)
     return doc
+
+
+def _rig_values(result) -> tuple[dict, dict]:
+    """(``rig_kind``, ``rig`` -- the compiled rig's values, :func:`afc_mujoco.build.rig_params`: SI,
+    by name -- and ``rig_units``: once for the folder, the first complete run's; {run: its values}
+    of the runs whose compiled rig differs from it (none today: every run compiles the scenario's
+    rig), recorded under ``runs``).  A payload fault adds its mass during the run (``[[faults]]``)."""
+    from .build import rig_params, rig_record
+    sc = result.scenario
+    rigs = {k: dict(r.rig) for k, r in result.runs.items() if isinstance(getattr(r, "rig", None), dict)}
+    values = next(iter(rigs.values())) if rigs else rig_params(sc)
+    return rig_record(values, sc.rig.kind), {k: v for k, v in rigs.items() if v != values}
 
 
 def half_car_manifest(result) -> dict:
@@ -80,17 +98,13 @@ def half_car_manifest(result) -> dict:
     (a + b) / speed [s]."""
     from .halfcar.contract import HalfCarParams
     from .halfcar.simulate import wheelbase_delay
+    from .build import rig_record
     sc = result.scenario
     rig = next(iter(result.runs.values())).rig
     params = HalfCarParams(**rig)
-    units = {k: _HALF_CAR_UNITS[k.removeprefix("front_").removeprefix("rear_")] for k in rig}
-    return {"rig_kind": "half_car", "rig": dict(rig), "rig_units": units,
+    return {**rig_record(rig, "half_car"),
             "road_timing": {"forward_speed_m_s": sc.rig.forward_speed(sc.road), "wheelbase_m": params.wheelbase,
                             "wheelbase_delay_s": wheelbase_delay(sc, params)}}
-
-
-_HALF_CAR_UNITS = {"sprung_mass": "kg", "pitch_inertia": "kg m^2", "a": "m", "b": "m", "unsprung_mass": "kg",
-                   "k_s": "N/m", "b_s": "N s/m", "k_t": "N/m", "gravity": "m/s^2"}
 
 
 def trace_columns(result) -> tuple[str, ...]:
@@ -110,7 +124,7 @@ def metrics_document(result) -> dict:
     kinds = {k: r.controller for k, r in result.runs.items()}
     doc = {"scenario": result.scenario.name,
            "runs": {k: {"controller": r.controller, "metrics": r.metrics} for k, r in result.runs.items()},
-           "reductions": {}}
+           "changes": {}}
     if result.scenario.rig.half_car:
         doc["rig_kind"] = "half_car"
     doc["units"] = {k: _metrics.metric_unit(k) for r in result.runs.values() for k in r.metrics}
@@ -120,7 +134,8 @@ def metrics_document(result) -> dict:
     for base in ("passive", "pid"):
         name = _metrics.find_baseline(base, list(by_run), kinds)
         if name is not None and len(by_run) > 1:
-            doc["reductions"][f"vs_{base}"] = {"baseline": name, "percent": _metrics.reductions(by_run, name)}
+            doc["changes"][f"vs_{base}"] = {"baseline": name, "convention": _metrics.CHANGE_CONVENTION,
+                                            "change_pct": _metrics.changes(by_run, name)}
     return doc
 
 

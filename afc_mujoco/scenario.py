@@ -247,7 +247,10 @@ class Scenario(Strict):
         params = self.road.model_dump(exclude={"kind"})
         if "seed" in params and "seed" not in self.road.model_fields_set:
             del params["seed"]
-        if self.rig.speed is not None and params.get("speed") is not None:  # a half car's road at its speed
+        # A half car's road at its speed: a road's own speed, and a pothole given by length alone
+        # (its width is length / speed).
+        if self.rig.speed is not None and (params.get("speed") is not None or (
+                "speed" in params and params.get("length") is not None)):
             params["speed"] = self.rig.speed
         # A chirp sweeps over the whole run unless told otherwise.
         if self.road.kind == "chirp" and "duration" not in self.road.model_fields_set:

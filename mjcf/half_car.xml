@@ -55,11 +55,14 @@
     <!-- Car body: sprung mass m [kg] and pitch inertia I [kg m^2] about the
          centre of mass, the y entry of diaginertia (690 kg, 1222 kg m^2: the
          du_zhang set).  The x and z entries (roll, yaw) do not act: the body
-         only heaves and pitches. -->
+         only heaves and pitches.  They equal the pitch moment so that MuJoCo's
+         triangle inequality on the principal moments holds for any I > 0; a
+         parameter set or `pitch_inertia` override sets all three to I
+         (afc_mujoco/halfcar/model.py). -->
     <body name="body" pos="0 0 0.78" childclass="rig">
       <joint name="heave"/>
       <joint name="pitch" type="hinge" axis="0 -1 0"/>
-      <inertial pos="0 0 0" mass="690" diaginertia="400 1222 1300"/>
+      <inertial pos="0 0 0" mass="690" diaginertia="1222 1222 1222"/>
       <geom name="body_shell" type="box" size="1.75 0.45 0.09" rgba="0.20 0.45 0.75 1"/>
       <geom name="body_cabin" type="box" size="0.8 0.4 0.12" pos="-0.1 0 0.21" rgba="0.25 0.5 0.8 1"/>
       <site name="body_cg" pos="0 0 0"/>

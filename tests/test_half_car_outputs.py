@@ -72,7 +72,7 @@ def test_comparison_has_pitch_and_both_corners(folder):
     out, _ = folder
     head = (out / "comparison.csv").read_text().split("\n", 1)[0].split(",")
     for key in ("body_acc_rms", "pitch_rms", "pitch_acc_we_rms", "front_susp_defl_peak", "rear_susp_defl_peak",
-                "pitch_rms_reduction_vs_passive_pct"):
+                "pitch_rms_change_vs_passive_pct"):
         assert key in head, key
     md = (out / "comparison.md").read_text()
     assert "pitch_rms [rad]" in md and "heave" in md

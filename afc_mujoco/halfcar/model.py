@@ -87,6 +87,13 @@ def _check(key: str, value) -> None:
             raise RigParamError(f"{key} must be >= 0, got {value!r}", [key])
     elif value <= 0:
         raise RigParamError(f"{key} must be > 0, got {value!r}", [key])
+    elif key in _MASSES and value < mujoco.mjMINVAL:   # else MuJoCo's compiler refuses it, naming the body
+        raise RigParamError(f"{key} must be at least {mujoco.mjMINVAL:g} (MuJoCo's smallest mass and inertia of a "
+                            f"moving body), got {value!r}", [key])
+
+
+#: The named parameters that are a body's mass [kg] or moment of inertia [kg m^2].
+_MASSES = ("sprung_mass", "pitch_inertia", "front_unsprung_mass", "rear_unsprung_mass")
 
 
 def _apply(spec: mujoco.MjSpec, params: Mapping[str, float]) -> None:
@@ -96,9 +103,11 @@ def _apply(spec: mujoco.MjSpec, params: Mapping[str, float]) -> None:
         if key == "sprung_mass":
             spec.body(BODY).mass = v
         elif key == "pitch_inertia":
-            inertia = list(spec.body(BODY).inertia)
-            inertia[1] = v
-            spec.body(BODY).inertia = inertia
+            # Only the pitch moment (y) acts: the body's joints are a heave slide and a pitch hinge
+            # through its centre of mass.  The roll and yaw moments are set equal to it so that the
+            # principal moments always satisfy MuJoCo's triangle inequality (I_x + I_y >= I_z ...):
+            # any positive pitch inertia compiles, none is refused for the MJCF's other two.
+            spec.body(BODY).inertia = [v, v, v]
         elif key in ("a", "b"):
             continue  # tendon coefficients: set on the compiled model (_place)
         else:

@@ -98,8 +98,10 @@ class BangBang(Road):
 class Pothole(Road):
     """A pothole of ``depth``: smooth drop, flat bottom, smooth climb; total time ``width``.
 
-    Give either ``width`` [s] or both ``length`` [m] and ``speed`` [m/s]
+    Give either ``width`` [s] or ``length`` [m] and ``speed`` [m/s]
     (width = length/speed); with neither, width = 0.12 s (0.6 m at 5 m/s).
+    On a rig with a speed (a half car's ``rig.speed``) ``length`` alone takes
+    the rig's speed (the scenario passes it in as ``speed``).
     The seed mentions 'holes' without numbers; the defaults are a choice.
     """
 
@@ -115,8 +117,11 @@ class Pothole(Road):
     def _validate(self):
         if self.width is not None and (self.length is not None or self.speed is not None):
             raise self._fail("give either width or length and speed, not both")
-        if (self.length is None) != (self.speed is None):
-            raise self._fail("length and speed must be given together")
+        if self.length is not None and self.speed is None:
+            raise self._fail(f"length {self.length:g} m needs a speed [m/s] (width = length / speed): give speed "
+                             "(a half car takes rig.speed when the road sets none), or width [s] instead")
+        if self.speed is not None and self.length is None:
+            raise self._fail("speed needs length [m] (width = length / speed), or give width [s] alone")
         if self.width is not None:
             width = self.width
         elif self.length is not None:
