@@ -88,15 +88,25 @@ STUDY_FOLDERS = ("sweeps", "studies", "league")
 
 
 def resolve_named(name: str | Path, *folders: str) -> Path:
-    """A file as given, else a shipped one by name: ``scenarios/<folder>/<name>``
-    or ``<name>.toml`` for each folder ("" = scenarios/ itself); else ``name``
-    unchanged (the caller reports it as not found)."""
+    """The file ``name`` refers to, by the one rule of every file argument (:mod:`afc_mujoco.paths`):
+
+    1. the path as given: absolute, or relative to the working directory;
+    2. else a shipped file, from any working directory: ``name`` with its leading ``scenarios/``
+       (if any) taken inside the shipped scenarios folder, with or without ``.toml`` --
+       ``scenarios/league/ci.toml``, ``league/ci``, ``studies/moga_pid_afc_bump_utm_rig`` --
+       then the same inside each of ``folders`` ("" = scenarios/ itself), so the short name
+       ``ci`` finds ``scenarios/league/ci.toml`` for the league;
+    3. else ``name`` unchanged (the caller reports it as not found).
+    """
     p = Path(name)
-    if p.is_file():
+    if p.is_file() or p.is_absolute():
         return p
-    for folder in folders:
-        root = scenarios_dir() / folder if folder else scenarios_dir()
-        for cand in (root / p, root / f"{p}.toml"):
+    root = scenarios_dir()
+    parts = p.parts
+    rel = Path(*parts[1:]) if len(parts) > 1 and parts[0] == "scenarios" else p
+    for folder in ("", *(f for f in folders if f)):
+        base = root / folder if folder else root
+        for cand in (base / rel, base / f"{rel}.toml"):
             if cand.is_file():
                 return cand
     return p

@@ -62,7 +62,9 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         else:
             sub.add_parser(name, help=study.help, add_help=False)
 
-    sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
+    lst = sub.add_parser("list", help="shipped scenarios, road kinds, controllers, actuators, parameter sets")
+    lst.add_argument("--rig", metavar="NAME", help="print the compiled values (SI, with units) of the parameter "
+                     "set NAME ([rig] param_set, quarter or half car; mjcf: the scenes' own values)")
     sub.add_parser("schema", help="print the scenario JSON schema")
     return p
 
@@ -95,7 +97,7 @@ def _cmd_run(args) -> int:
         tables = "comparison.md, comparison.csv, metrics.json" if result.comparison is not None else "metrics.json"
         import shutil
         import textwrap
-        print("\n" + textwrap.fill(f"wrote {len(files)} files to {out}/ ({result.wall_time:.2f} s simulated work); "
+        print("\n" + textwrap.fill(f"wrote {len(files)} files to {out}/ (simulated in {result.wall_time:.2f} s of wall-clock time); "
                                    f"full tables: {tables}", width=shutil.get_terminal_size((100, 24)).columns,
                                    break_long_words=False, break_on_hyphens=False))
     for failure in result.failed.values():
@@ -151,6 +153,10 @@ def _write_file(out: Path, text: str) -> None:
 
 
 def _cmd_list(args) -> int:
+    if getattr(args, "rig", None) is not None:   # one parameter set's compiled values
+        from .build import describe_param_set
+        print(describe_param_set(args.rig))
+        return 0
     import shutil
     import textwrap
     import tomllib

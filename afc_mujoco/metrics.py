@@ -19,6 +19,13 @@ compresses the response, so at fs = 100 Hz the digital Wk is within 0.5 % of
 the standard up to 10 Hz, 2.8 % low at 16 Hz and 32 % low at 31.5 Hz.  Sample at
 1 kHz (the physics rate) for the weighted RMS whenever the run allows.
 The rotational weighting We (pitch of the half car) is built the same way.
+
+Comparisons have one sign convention (:data:`CHANGE_CONVENTION`), stated here and used
+by every file and table that compares runs -- the terminal summary, comparison.md/.csv,
+metrics.json (``change_pct``), a sweep's results (``<metric>_change_vs_<baseline>_pct``)
+and a league's tables: the **change vs the baseline [%] = 100 (x / x_base - 1), negative =
+better** (every metric compared here is better smaller).  A run with half the passive
+run's body acceleration is at -50 %.
 """
 
 from __future__ import annotations
@@ -49,6 +56,10 @@ __all__ = [
     "we_weighted_rms",
     "compute_metrics",
     "force_tracking_metrics",
+    "CHANGE_CONVENTION",
+    "change_pct",
+    "changes",
+    "change_column",
     "reductions",
     "undefined_reason",
     "comparison_table",
@@ -86,8 +97,9 @@ def metric_unit(key: str) -> str | None:
     return metric_unit(key[len(corner):]) if corner else None
 
 
-# Metrics of the comparison table, with units.
+# Metrics of the comparison table, with units: the Wk comfort value first, as on the terminal.
 TABLE_METRICS = {
+    "body_acc_wk_rms": "m/s²",
     "body_disp_rms": "m", "body_disp_peak": "m", "body_acc_rms": "m/s²", "body_acc_peak": "m/s²",
     "susp_defl_rms": "m", "susp_defl_peak": "m", "tyre_defl_rms": "m", "tyre_defl_peak": "m",
     "dynamic_tyre_load_ratio": "-",
@@ -364,8 +376,12 @@ def force_tracking_metrics(ts: Mapping[str, np.ndarray], dt: float,
 # --------------------------------------------------------------------------- comparisons
 
 
+#: The sign convention of every comparison (see the module docstring), as the tables state it.
+CHANGE_CONVENTION = "change vs the baseline [%] = 100 (x / x_base - 1), negative = better"
+
+
 def undefined_reason(x: float | None, x_base: float | None) -> str | None:
-    """Why the % reduction of ``x`` against ``x_base`` is undefined, or None if it is defined."""
+    """Why the % change of ``x`` against ``x_base`` is undefined, or None if it is defined."""
     if x_base is None:
         return "missing in the baseline"
     if x is None:
@@ -377,24 +393,41 @@ def undefined_reason(x: float | None, x_base: float | None) -> str | None:
     return None
 
 
-def reductions(metrics_by_run: Mapping[str, Mapping[str, float]], baseline: str) -> dict[str, dict[str, float | None]]:
-    """% reduction of every metric of every run against run ``baseline``: 100·(1 − x/x_base).
+def change_pct(x: float | None, x_base: float | None) -> float | None:
+    """Change of ``x`` against ``x_base`` [%]: 100·(x/x_base − 1), negative = better
+    (:data:`CHANGE_CONVENTION`); None where undefined (:func:`undefined_reason`)."""
+    return None if undefined_reason(x, x_base) else 100.0 * (x / x_base - 1.0)
 
-    Positive = smaller than the baseline (better for every metric here), negative
-    = larger.  None where undefined; :func:`undefined_reason` says why (baseline
-    0, missing, not finite).  The baseline's own row is all 0 (or None).
+
+def change_column(metric: str, baseline: str) -> str:
+    """The name of a table column (a sweep's results, a plot's file) holding :func:`change_pct`
+    of ``metric`` against ``baseline``: ``<metric>_change_vs_<baseline>_pct``."""
+    return f"{metric}_change_vs_{baseline}_pct"
+
+
+def changes(metrics_by_run: Mapping[str, Mapping[str, float]], baseline: str) -> dict[str, dict[str, float | None]]:
+    """% change of every metric of every run against run ``baseline`` (:func:`change_pct`:
+    100·(x/x_base − 1), negative = smaller than the baseline = better for every metric here).
+    None where undefined; :func:`undefined_reason` says why (baseline 0, missing, not finite).
+    The baseline's own row is all 0 (or None).
     """
     if baseline not in metrics_by_run:
-        raise ValueError(f"reductions: baseline run {baseline!r} not among {', '.join(metrics_by_run)}")
+        raise ValueError(f"changes: baseline run {baseline!r} not among {', '.join(metrics_by_run)}")
     base = metrics_by_run[baseline]
     out = {}
     for run, m in metrics_by_run.items():
-        row = {}
-        for key in list(base) + [k for k in m if k not in base]:
-            x, xb = m.get(key), base.get(key)
-            row[key] = None if undefined_reason(x, xb) else 100.0 * (1.0 - x / xb)
-        out[run] = row
+        out[run] = {key: change_pct(m.get(key), base.get(key)) for key in list(base) + [k for k in m if k not in base]}
     return out
+
+
+def reductions(metrics_by_run: Mapping[str, Mapping[str, float]], baseline: str) -> dict[str, dict[str, float | None]]:
+    """Deprecated (the opposite sign of every table): the % reduction 100·(1 − x/x_base) =
+    −:func:`changes`.  Kept for callers of the library; no file or table uses it."""
+    try:
+        ch = changes(metrics_by_run, baseline)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("changes:", "reductions:", 1)) from None
+    return {run: {k: (None if v is None else (0.0 if v == 0 else -v)) for k, v in row.items()} for run, row in ch.items()}
 
 
 def find_baseline(name: str, runs: list[str], controllers: Mapping[str, str]) -> str | None:
@@ -407,23 +440,25 @@ def comparison_table(metrics_by_run: Mapping[str, Mapping[str, float]],
                      controllers: Mapping[str, str] | None = None, table: Mapping[str, str] | None = None,
                      note: str = "") -> tuple[str, str]:
     """Markdown and CSV table: one row per run, the metrics of ``table`` (key → unit; default
-    :data:`TABLE_METRICS`: RMS and peak of body displacement, body acceleration, suspension and
-    tyre deflection and the dynamic tyre load ratio), then their % reduction against the
-    ``passive`` and the ``pid`` run when present.  A baseline is the run of that name, else the
-    first run whose controller kind (``controllers``: run → kind) is that name.  Undefined
-    reductions are 'n/a' in markdown and empty in CSV; ``note``, if any, follows the markdown.
+    :data:`TABLE_METRICS`: the Wk comfort value, then RMS and peak of body displacement, body
+    acceleration, suspension and tyre deflection and the dynamic tyre load ratio), then their %
+    change against the ``passive`` and the ``pid`` run when present (:data:`CHANGE_CONVENTION`:
+    negative = better; CSV columns ``<metric>_change_vs_<baseline>_pct``).  A baseline is the run
+    of that name, else the first run whose controller kind (``controllers``: run → kind) is that
+    name.  Undefined changes are 'n/a' in markdown and empty in CSV; the markdown states the
+    convention under the table, then ``note``, if any.
     """
     columns = table or TABLE_METRICS
     controllers = dict(controllers or {})
     runs = list(metrics_by_run)
     baselines = [(b, r) for b in ("passive", "pid") if (r := find_baseline(b, runs, controllers))]
-    red = {b: reductions(metrics_by_run, r) for b, r in baselines}
+    chg = {b: changes(metrics_by_run, r) for b, r in baselines}
 
     md_head = ["run"] + [f"{k} [{u}]" for k, u in columns.items()]
     csv_head = ["run"] + list(columns)
     for b, r in baselines:
         md_head += [f"{k} vs {r} [%]" for k in columns]
-        csv_head += [f"{k}_reduction_vs_{b}_pct" for k in columns]
+        csv_head += [change_column(k, b) for k in columns]
 
     md_rows, csv_rows = [], []
     for run in runs:
@@ -431,14 +466,15 @@ def comparison_table(metrics_by_run: Mapping[str, Mapping[str, float]],
         md = [run] + ["n/a" if v is None else f"{v:.4g}" for v in vals]
         cs = [run] + ["" if v is None else repr(float(v)) for v in vals]
         for b, _ in baselines:
-            pct = [red[b][run].get(k) for k in columns]
-            md += ["n/a" if p is None else f"{p:.1f}" for p in pct]
+            pct = [chg[b][run].get(k) for k in columns]
+            md += ["n/a" if p is None else f"{p:+.1f}" for p in pct]
             cs += ["" if p is None else f"{p:.6g}" for p in pct]
         md_rows.append(md)
         csv_rows.append(cs)
 
+    legend = f"\n{CHANGE_CONVENTION[0].upper()}{CHANGE_CONVENTION[1:]}.\n" if baselines else ""
     markdown = "\n".join(["| " + " | ".join(md_head) + " |", "|" + "---|" * len(md_head)]
-                         + ["| " + " | ".join(r) + " |" for r in md_rows]) + "\n" + note
+                         + ["| " + " | ".join(r) + " |" for r in md_rows]) + "\n" + legend + note
     csv_text = "\n".join(",".join(_csv_field(c) for c in row) for row in [csv_head] + csv_rows) + "\n"
     return markdown, csv_text
 

@@ -61,10 +61,11 @@ def _passive(result) -> str | None:
 
 
 def _change(x: float, base: float | None) -> str:
-    """Wk change against a baseline [%]: negative = more comfortable."""
-    if base is None or not base or x != x:
-        return ""
-    return f"{100.0 * (x / base - 1.0):+.1f}"
+    """Wk change against a baseline [%] (:func:`afc_mujoco.metrics.change_pct`, the convention of
+    every comparison file): negative = more comfortable."""
+    from .metrics import change_pct
+    pct = change_pct(x, base)
+    return "" if pct is None else f"{pct:+.1f}"
 
 
 def _cell(key: str, run, result, passive, best) -> str:
@@ -101,7 +102,8 @@ def summary_table(result, width: int | None = None) -> str:
         lines.append(f"{name:<{name_w}}" + "".join(f"  {table[k][i]:>{widths[k]}}" for k, _, _ in cols))
     notes = []
     if any(k == "wk_vs_passive" for k, _, _ in cols) or any(k == "wk_vs_best" for k, _, _ in cols):
-        notes.append("Wk comfort: ISO 2631-1 weighted body acceleration RMS; changes in % (negative = better)")
+        notes.append("Wk comfort: ISO 2631-1 weighted body acceleration RMS; vs passive / vs best base: "
+                     "change [%], negative = better (as in comparison.md/.csv and metrics.json)")
     if best is not None and any(k == "wk_vs_best" for k, _, _ in cols):
         notes.append(f"best baseline: {best} (lowest Wk of the non-AFC schemes)")
     if half:

@@ -18,6 +18,7 @@ from afc_mujoco.metrics import (
     WkBandLimitWarning,
     comparison_table,
     compute_metrics,
+    changes,
     reductions,
     undefined_reason,
     wk_analog,
@@ -186,12 +187,13 @@ RUNS = {
 }
 
 
-def test_reductions_values_sign_and_undefined():
-    red = reductions(RUNS, "passive")
+def test_changes_values_sign_and_undefined():
+    red = changes(RUNS, "passive")
     assert red["passive"]["body_acc_rms"] == 0.0
-    assert red["pid"]["body_acc_rms"] == pytest.approx(50.0)
-    assert red["afc"]["body_acc_rms"] == pytest.approx(75.0)
-    assert red["pid"]["body_disp_rms"] == pytest.approx(-50.0)  # worse than the baseline: negative
+    assert red["pid"]["body_acc_rms"] == pytest.approx(-50.0)   # half the baseline: -50 % (better)
+    assert red["afc"]["body_acc_rms"] == pytest.approx(-75.0)
+    assert red["pid"]["body_disp_rms"] == pytest.approx(50.0)   # worse than the baseline: positive
+    assert reductions(RUNS, "passive")["afc"]["body_acc_rms"] == pytest.approx(75.0)   # the deprecated opposite
     assert red["pid"]["lift_off_time"] is None
     assert undefined_reason(0.1, 0.0) == "baseline is 0"
     assert red["afc"]["tyre_defl_peak"] is None
@@ -200,7 +202,7 @@ def test_reductions_values_sign_and_undefined():
     assert undefined_reason(float("nan"), 1.0) == "not finite"
     assert undefined_reason(1.0, 2.0) is None
     with pytest.raises(ValueError, match="baseline run 'skyhook' not among passive, pid, afc"):
-        reductions(RUNS, "skyhook")
+        changes(RUNS, "skyhook")
 
 
 def _full(scale):
@@ -213,17 +215,19 @@ def test_comparison_table_columns_and_values():
     rows = list(csv.reader(io.StringIO(text)))
     head = rows[0]
     assert head[:1 + len(TABLE_METRICS)] == ["run", *TABLE_METRICS]
-    assert "body_acc_rms_reduction_vs_passive_pct" in head and "body_acc_rms_reduction_vs_pid_pct" in head
+    assert "body_acc_rms_change_vs_passive_pct" in head and "body_acc_rms_change_vs_pid_pct" in head
+    assert not any("reduction" in h for h in head)
     assert len(head) == 1 + 3 * len(TABLE_METRICS)
     by_run = {r[0]: dict(zip(head, r)) for r in rows[1:]}
-    assert float(by_run["sanafc"]["body_acc_rms_reduction_vs_passive_pct"]) == pytest.approx(75.0)
-    assert float(by_run["sanafc"]["body_acc_rms_reduction_vs_pid_pct"]) == pytest.approx(50.0)
+    assert float(by_run["sanafc"]["body_acc_rms_change_vs_passive_pct"]) == pytest.approx(-75.0)
+    assert float(by_run["sanafc"]["body_acc_rms_change_vs_pid_pct"]) == pytest.approx(-50.0)
     assert float(by_run["pid"]["body_acc_rms"]) == pytest.approx(0.5 * (METRIC_KEYS.index("body_acc_rms") + 1))
-    lines = md.strip().splitlines()
+    lines = [line for line in md.strip().splitlines() if line.startswith("|")]
     assert len(lines) == 2 + 3
-    assert lines[0].startswith("| run | body_disp_rms [m] |") and "body_acc_rms vs passive [%]" in lines[0]
+    assert lines[0].startswith("| run | body_acc_wk_rms [m/s²] | body_disp_rms [m] |") \
+        and "body_acc_rms vs passive [%]" in lines[0]
     assert all(line.count("|") == lines[0].count("|") for line in lines)
-    assert "| sanafc |" in md and "75.0" in md
+    assert "| sanafc |" in md and "-75.0" in md and "negative = better" in md
 
 
 def test_comparison_table_baselines_by_controller_kind_and_na():
@@ -233,7 +237,7 @@ def test_comparison_table_baselines_by_controller_kind_and_na():
     assert "body_acc_rms vs open_loop [%]" in md and "body_acc_rms vs tuned [%]" in md
     rows = list(csv.reader(io.StringIO(text)))
     by_run = {r[0]: dict(zip(rows[0], r)) for r in rows[1:]}
-    assert by_run["afc"]["dynamic_tyre_load_ratio_reduction_vs_passive_pct"] == ""
+    assert by_run["afc"]["dynamic_tyre_load_ratio_change_vs_passive_pct"] == ""
     assert "n/a" in md
     md_none, text_none = comparison_table({"a": _full(1.0), "b": _full(2.0)})
-    assert "reduction" not in text_none and "%" not in md_none
+    assert "change" not in text_none and "%" not in md_none

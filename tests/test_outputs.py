@@ -46,7 +46,7 @@ def test_run_writes_every_output(run_dir):
     doc = json.loads((out / "metrics.json").read_text())
     assert set(doc["runs"]) == {"passive", "pid"}
     assert doc["runs"]["passive"]["metrics"]["body_acc_rms"] > 0
-    assert "vs_passive" in doc["reductions"]
+    assert "vs_passive" in doc["changes"] and "reductions" not in doc
     man = json.loads((out / "manifest.json").read_text())
     assert man["versions"]["mujoco"] == "4.0.1" and man["versions"]["dm-control"] == "1.0.52"
     assert man["versions"]["rerun-sdk"] == "0.41.0"

@@ -148,7 +148,7 @@ def test_serial_process_pool_and_dask_give_byte_identical_results(tmp_path, caps
         write_sweep_outputs(res, tmp_path / spec.replace(":", "_"))
         out[spec] = (res, _files(tmp_path / spec.replace(":", "_")))
     ref = out["serial"][1]
-    assert {"results.csv", "summary.md", "body_acc_rms.png", "body_acc_rms_reduction_vs_passive.png"} <= set(ref)
+    assert {"results.csv", "summary.md", "body_acc_rms.png", "body_acc_rms_change_vs_passive.png"} <= set(ref)
     assert ("results.parquet" in ref) == _has("pyarrow")
     # a running scheduler by address (here a local one whose worker has 2 threads:
     # still one simulation at a time in that process)
@@ -218,10 +218,10 @@ def test_failed_cases_are_recorded_and_the_others_complete(tmp_path):
     assert len(rows) == 4 * 2
     ok = by[(0, "pid_afc")]
     assert ok[ix["error"]] is None and ok[ix["body_acc_rms"]] > 0
-    assert ok[ix["body_acc_rms_reduction_vs_passive_pct"]] > 50
+    assert ok[ix["body_acc_rms_change_vs_passive_pct"]] < -50   # negative = better
     diverged = by[(1, "pid_afc")]
     assert "SimulationError" in diverged[ix["error"]] and "diverged" in diverged[ix["error"]]
-    assert diverged[ix["body_acc_rms"]] is None and diverged[ix["body_acc_rms_reduction_vs_passive_pct"]] is None
+    assert diverged[ix["body_acc_rms"]] is None and diverged[ix["body_acc_rms_change_vs_passive_pct"]] is None
     assert by[(1, "passive")][ix["error"]] is None and by[(1, "passive")][ix["body_acc_rms"]] > 0
     for case in (2, 3):
         for run in ("passive", "pid_afc"):

@@ -64,10 +64,15 @@ import time
 
 __all__ = ["make_executor", "study_executor", "stop_executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor",
            "ExecutorError", "default_workers", "worker_init", "EXECUTOR_HELP", "DASK_LOCAL_CONFIG",
-           "MAX_WORKERS_PER_CORE"]
+           "MAX_WORKERS_PER_CORE", "DEFAULT_EXECUTOR", "add_executor_argument", "executor_spec", "announce"]
 
-EXECUTOR_HELP = ("where the cases run: serial | process[:N] (default: all cores) | "
+EXECUTOR_HELP = ("where the cases run [serial]: serial | process[:N] (N: all cores when left out) | "
                  "dask://host:port | dask-local[:N]")
+
+#: What a study runs on when neither its flag nor its caller says: one case after the other.  A
+#: pool of every core is slower on a machine others share (a 9-case sweep: 121 s on a busy
+#: 2-core machine against 9 s serial), so parallelism is asked for, never assumed.
+DEFAULT_EXECUTOR = "serial"
 
 #: A local pool (``process:N``, ``dask-local:N``) has at most this many workers per core.
 MAX_WORKERS_PER_CORE = 4
@@ -270,12 +275,12 @@ def _dask_remote(address: str, spec: str) -> DaskExecutor:
 
 
 def make_executor(spec: str | None = None) -> cf.Executor:
-    """An executor for ``spec`` (see the module docstring); None means ``process``.
+    """An executor for ``spec`` (see the module docstring); None means :data:`DEFAULT_EXECUTOR`.
 
     Raises :class:`ExecutorError` for a malformed spec, a missing Dask or an
     unreachable scheduler.  The caller shuts the executor down.
     """
-    spec = (spec or "process").strip()
+    spec = (spec or DEFAULT_EXECUTOR).strip()
     if spec == "serial":
         return SerialExecutor()
     m = re.fullmatch(r"(process|dask-local)(?::(\d+))?", spec)
@@ -292,6 +297,44 @@ def make_executor(spec: str | None = None) -> cf.Executor:
     if m:
         return _dask_remote(f"tcp://{m.group(1)}:{m.group(2)}", spec)
     raise ExecutorError(f"--executor {spec!r}: unknown; expected {EXECUTOR_HELP.split(': ', 1)[1]}")
+
+
+def add_executor_argument(p, what: str = "cases", workers_alias: bool = False) -> None:
+    """The ``--executor SPEC`` option every parallel study takes (default :data:`DEFAULT_EXECUTOR`);
+    with ``workers_alias`` also the deprecated ``--workers N`` (= ``process:N``; :func:`executor_spec`)."""
+    p.add_argument("--executor", default=None, metavar="SPEC",
+                   help=EXECUTOR_HELP.replace("the cases", f"the {what}") + "; results are identical whatever it is")
+    if workers_alias:
+        p.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="deprecated: --executor process:N (N = 1: serial)")
+
+
+def executor_spec(args) -> str:
+    """The executor spec of a study's command line: ``--executor``, else the deprecated
+    ``--workers N`` (``process:N``, ``serial`` for 1; a one-line note on stderr), else
+    :data:`DEFAULT_EXECUTOR`.  Both given, or ``--workers`` < 1: a ScenarioError (exit 2)."""
+    from ..errors import ScenarioError
+    spec, workers = getattr(args, "executor", None), getattr(args, "workers", None)
+    if workers is not None:
+        if spec is not None:
+            raise ScenarioError([f"--workers {workers}: give --executor {spec} alone (--workers is its "
+                                 "deprecated alias)"])
+        if workers < 1:
+            raise ScenarioError([f"--workers: must be >= 1, got {workers}"])
+        spec = "serial" if workers == 1 else f"process:{workers}"
+        print(f"note: --workers is deprecated; use --executor {spec}", file=sys.stderr)
+    return spec if spec is not None else DEFAULT_EXECUTOR
+
+
+def announce(ex, log=None) -> None:
+    """The one stderr line saying which executor a study runs on (``log``: where, default stderr):
+    ``note: executor serial`` (a study's ``--quiet`` silences it with its progress lines; the
+    executor is in its manifest too)."""
+    line = f"note: executor {getattr(ex, 'describe', ex)}"
+    if log is None:
+        print(line, file=sys.stderr, flush=True)
+    else:
+        log(line)
 
 
 def stop_executor(ex: cf.Executor) -> None:

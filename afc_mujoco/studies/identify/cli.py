@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ... import assets
+from ...paths import find_study
 from ...commands import STUDY_COMMANDS
 from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
@@ -21,7 +21,9 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("identify", help=STUDY_COMMANDS["identify"].help,
                               description="Record the rig on the study's roads, train the network by BP and PSO "
                                           "over several seeds, compare at equal loss evaluations and write "
-                                          "models, curves, plots and the report (scenarios/studies/README.md).")
+                                          "models, curves, plots and the report (scenarios/studies/README.md). It runs in "
+                                          "this process, one step after the other (its work is seconds: "
+                                          "it takes no --executor).")
     add_study_arguments(p, "scenarios/studies/ch4_identify_utm_rig_150kg.toml", "--set training.evaluations=2000")
     p.set_defaults(func=cli_main)
     return p
@@ -29,7 +31,7 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco identify``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
-    study = load_identify_study(assets.resolve_named(args.study, "studies"), args.overrides)
+    study = load_identify_study(find_study(args.study, "studies"), args.overrides)
     out = args.out if args.out is not None else Path("runs") / study.name
     check_out_dir(out, "identify")
     res = run_identify(study, progress_log(args))

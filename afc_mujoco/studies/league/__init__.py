@@ -30,7 +30,7 @@ command reports the limits and exits 2, writing nothing.
 Then every scheme runs on every test road under the nominal plant and each plant change (one
 map), and on the training roads again (the feasibility verdict, and a check that the chosen
 point reproduces).  Outputs (``--out``, default ``runs/<suite name>/``): ``league.csv`` (one row
-per scheme × test road × plant: metrics, score, reductions vs passive of the same road and plant
+per scheme × test road × plant: metrics, score, % changes (negative = better) vs passive of the same road and plant
 and vs the best tuned non-AFC baseline there -- the feasible one of least score --), ``league.png``,
 ``report.md`` (league table, metrics, feasibility, plant-change degradation, the claim beside the
 measurement, the tuning), ``tuned/<scheme>.toml`` (runnable), ``manifest.json``.

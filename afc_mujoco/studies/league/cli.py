@@ -6,12 +6,12 @@ import argparse
 import shlex
 from pathlib import Path
 
-from ... import assets
+from ...paths import find_study
 from ...commands import STUDY_COMMANDS
 from ...errors import ScenarioError
 from ..common import add_study_arguments, progress_log
 from ...staging import check_out_dir
-from ..executors import EXECUTOR_HELP, study_executor
+from ..executors import add_executor_argument, announce, executor_spec, study_executor
 from .config import load_league
 from .report import write_league_outputs
 from .run import LeagueResult, run_league, single_thread_blas
@@ -26,8 +26,7 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
                                           "and limits on its training roads, then evaluate the tuned gains on its "
                                           "test roads and plant changes (scenarios/README.md, League suites).")
     add_study_arguments(p, "scenarios/league/default.toml", "--set tuning.generations=1")
-    p.add_argument("--executor", default="process", metavar="SPEC",
-                   help=f"{EXECUTOR_HELP}; every file but manifest.json is identical whatever it is")
+    add_executor_argument(p, "evaluations")
     p.set_defaults(func=cli_main)
     return p
 
@@ -51,14 +50,15 @@ def unmeetable(res: LeagueResult) -> str | None:
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco league``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
-    lg = load_league(assets.resolve_named(args.study, "league"), args.overrides)
+    lg = load_league(find_study(args.study, "league"), args.overrides)
     out = args.out if args.out is not None else Path("runs") / lg.spec.name
     check_out_dir(out, "league")
     single_thread_blas()
     log = progress_log(args)
-    with study_executor(args.executor) as ex:
+    with study_executor(executor_spec(args)) as ex:
+        announce(ex, log)
         log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each on "
-            f"{len(lg.spec.train)} training roads; executor {getattr(ex, 'describe', args.executor)}")
+            f"{len(lg.spec.train)} training roads")
         res = run_league(lg, ex, log)
     line = unmeetable(res)
     if line:

@@ -14,6 +14,7 @@ import numpy as np
 from ...fileio import csv_text, json_text, png_bytes, pyplot
 from ...staging import write_folder
 from ...tomlio import toml_document
+from ...metrics import CHANGE_CONVENTION, change_column
 from ..common import manifest_base
 from ..optimise.run import _absolute_paths
 from .config import NOMINAL, is_afc
@@ -36,16 +37,18 @@ def csv_metrics(res: LeagueResult) -> tuple[str, ...]:
 
 
 def reduction_metrics(res: LeagueResult) -> list[str]:
-    """The metrics whose reductions are reported: the claim's, then the objective's."""
+    """The metrics whose changes vs passive and vs the baseline are reported: the claim's, then the
+    objective's."""
     spec = res.league.spec
     return list(dict.fromkeys(list(spec.claim.metrics) + list(spec.tuning.objective)))
 
 
 def _red(x: float | None, base: float | None) -> float | None:
-    """Reduction of x against base [%] (positive: x is smaller); None when undefined."""
+    """Change of x against base [%] (metrics.CHANGE_CONVENTION: negative = x is smaller = better);
+    None when undefined."""
     if x is None or base is None or not (base > 0) or not math.isfinite(x):
         return None
-    return 100.0 * (1.0 - x / base)
+    return 100.0 * (x / base - 1.0)
 
 
 def _baseline_pool(res: LeagueResult) -> list[str]:
@@ -55,7 +58,8 @@ def _baseline_pool(res: LeagueResult) -> list[str]:
 
 
 def league_rows(res: LeagueResult) -> list[dict]:
-    """One row per scheme x test road x plant (suite order), with its reductions."""
+    """One row per scheme x test road x plant (suite order), with its changes vs passive and vs the
+    best baseline (``<metric>_change_vs_passive_pct``, ``..._vs_baseline_pct``; negative = better)."""
     lg, spec = res.league, res.league.spec
     w = spec.tuning.objective
     red = reduction_metrics(res)
@@ -77,9 +81,9 @@ def league_rows(res: LeagueResult) -> list[dict]:
                        "feasible": res.feasible(s.name), "road": r.name, "plant": p, "status": case["status"]}
                 row.update({k: (m.get(k) if m else None) for k in csv_metrics(res)})
                 row["score"] = score(m, pm, w) if ok else None
-                row.update({f"{k}_red_vs_passive_pct": _red(m[k], pm[k]) if ok else None for k in red})
+                row.update({change_column(k, "passive"): _red(m[k], pm[k]) if ok else None for k in red})
                 row["best_baseline"] = best or ""
-                row.update({f"{k}_red_vs_baseline_pct": _red(m[k], bm[k]) if ok and bm else None for k in red})
+                row.update({change_column(k, "baseline"): _red(m[k], bm[k]) if ok and bm else None for k in red})
                 row["limits_met"] = (all(m[k] <= lim for k, lim in spec.limits.items()) if m else None)
                 row["error"] = case["message"]
                 rows.append(row)
@@ -99,7 +103,7 @@ def _stats(values) -> tuple[float | None, float | None, float | None]:
 
 def standings(res: LeagueResult, rows: list[dict]) -> list[dict]:
     """Per scheme, on the nominal plant: mean and worst of the score, each metric and each
-    reduction over the test roads; the rank among feasible schemes (by mean score)."""
+    change (negative = better) over the test roads; the rank among feasible schemes (by mean score)."""
     red = reduction_metrics(res)
     out = []
     for s in res.league.spec.schemes:
@@ -112,8 +116,8 @@ def standings(res: LeagueResult, rows: list[dict]) -> list[dict]:
             st[f"{k}_mean"], st[f"{k}_worst"], _ = _stats(r[k] for r in mine)
         for k in red:
             for vs in ("passive", "baseline"):
-                mean, _, least = _stats(r[f"{k}_red_vs_{vs}_pct"] for r in mine)
-                st[f"{k}_{vs}_mean"], st[f"{k}_{vs}_worst"] = mean, least   # the worst reduction is the least
+                mean, most, _ = _stats(r[change_column(k, vs)] for r in mine)
+                st[f"{k}_{vs}_mean"], st[f"{k}_{vs}_worst"] = mean, most   # the worst change is the largest
         out.append(st)
     ranked = sorted((st for st in out if st["feasible"] and st["kind"] != "passive" and st["score_mean"] is not None
                      and not st["failed_roads"]), key=lambda st: st["score_mean"])
@@ -159,9 +163,10 @@ def report_markdown(res: LeagueResult, rows: list[dict], table: list[dict]) -> s
     ranked = sorted((st for st in table if "rank" in st), key=lambda st: st["rank"])
     others = [st for st in table if "rank" not in st]
     lines += ["## League (nominal plant, test roads)", "",
-              "Mean and worst over the test roads. Reductions are of " + ", ".join(red)
+              "Mean and worst over the test roads. Changes are of " + ", ".join(red)
               + " against passive and against the best tuned non-AFC baseline of each road "
-              "(the feasible tuned non-AFC scheme of least score there; a baseline against itself is 0 %).", "",
+              "(the feasible tuned non-AFC scheme of least score there; a baseline against itself is 0 %): "
+              + CHANGE_CONVENTION + ".", "",
               "| rank | scheme | score mean | score worst | "
               + " | ".join(f"{k} vs passive mean / worst | {k} vs baseline mean / worst" for k in red)
               + " | test-road limit misses |",
@@ -197,8 +202,10 @@ def report_markdown(res: LeagueResult, rows: list[dict], table: list[dict]) -> s
         for s in spec.schemes:
             lines.append(f"| {s.name} | " + " | ".join(_pct(deg[s.name][p]) for p in plants) + " |")
     lines += ["", "## The claim beside the measurement", "",
-              f"Claimed ({spec.claim.source}): ≥ {spec.claim.vs_passive:g} % vs passive and ≥ "
-              f"{spec.claim.vs_baseline:g} % vs the baseline, on " + ", ".join(spec.claim.metrics) + ".", ""]
+              f"Claimed ({spec.claim.source}): a reduction of ≥ {spec.claim.vs_passive:g} % vs passive and ≥ "
+              f"{spec.claim.vs_baseline:g} % vs the baseline, on " + ", ".join(spec.claim.metrics)
+              + f", i.e. a change ≤ {-spec.claim.vs_passive:+g} % and ≤ {-spec.claim.vs_baseline:+g} % "
+              "(negative = better).", ""]
     afc = [st for st in table if is_afc(st["kind"])]
     for st in afc:
         if not st["feasible"]:
@@ -208,7 +215,7 @@ def report_markdown(res: LeagueResult, rows: list[dict], table: list[dict]) -> s
         for k in spec.claim.metrics:
             p, b = st.get(f"{k}_passive_mean"), st.get(f"{k}_baseline_mean")
             pw, bw = st.get(f"{k}_passive_worst"), st.get(f"{k}_baseline_worst")
-            met &= p is not None and b is not None and p >= spec.claim.vs_passive and b >= spec.claim.vs_baseline
+            met &= p is not None and b is not None and p <= -spec.claim.vs_passive and b <= -spec.claim.vs_baseline
             parts.append(f"{k} {_pct(p)} vs passive (worst road {_pct(pw)}), {_pct(b)} vs the best tuned "
                          f"baseline (worst road {_pct(bw)})")
         lines.append(f"- {st['scheme']}: " + "; ".join(parts) + (" — the claim holds on the mean." if met
@@ -230,7 +237,8 @@ def report_markdown(res: LeagueResult, rows: list[dict], table: list[dict]) -> s
 
 
 def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> bytes:
-    """Left: mean reduction vs passive per scheme (ranked; infeasible grey); right: degradation."""
+    """Left: mean change vs passive per scheme (negative = better; ranked; infeasible grey); right:
+    degradation."""
     plt = pyplot()
     red = reduction_metrics(res)[:2]
     order = sorted((st for st in table if st["kind"] != "passive"),
@@ -241,16 +249,24 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
     ax = axes[0, 0]
     y = np.arange(len(order))
     h = 0.8 / len(red)
+    from ...palette import mpl_colours
+    scheme_colour = mpl_colours(st["scheme"] for st in order)   # each scheme's colour in every figure
+    hatches = ("", "///", "xx", "..")
     for j, k in enumerate(red):
         vals = [st[f"{k}_passive_mean"] or 0.0 for st in order]
-        colors = [f"C{j}" if st.get("rank") else "0.75" for st in order]
-        ax.barh(y + (j - (len(red) - 1) / 2) * h, vals, h, color=colors, label=k)
+        colors = [scheme_colour[st["scheme"]] if st.get("rank") else "0.75" for st in order]
+        # The metric by hatching (the colour is the scheme's); the legend's patch is neutral.
+        ax.barh(y + (j - (len(red) - 1) / 2) * h, vals, h, color=colors, hatch=hatches[j % len(hatches)],
+                edgecolor="0.2", linewidth=0.5)
     ax.set_yticks(y, [(f"{st['rank']}. " if st.get("rank") else "") + st["scheme"]
                       + ("" if st["feasible"] else " (infeasible)") for st in order])
     ax.invert_yaxis()
-    ax.axvline(res.league.spec.claim.vs_passive, color="k", ls="--", lw=1, label="claim vs passive")
-    ax.set_xlabel("mean reduction vs passive over the test roads [%]")
-    ax.legend(loc="lower right", fontsize=8)
+    claim = ax.axvline(-res.league.spec.claim.vs_passive, color="k", ls="--", lw=1, label="claim vs passive")
+    ax.set_xlabel("mean change vs passive over the test roads [%] (negative = better)")
+    from matplotlib.patches import Patch
+    keys = [Patch(facecolor="white", edgecolor="0.2", hatch=hatches[j % len(hatches)], label=k)
+            for j, k in enumerate(red)]
+    ax.legend(handles=keys + [claim], loc="best", fontsize=8)   # the bars grow leftwards from 0
     ax.set_title(f"{res.league.spec.name}: {res.league.spec.tuning.budget} evaluations per scheme")
     if plants:
         deg = _degradation(res, rows)
@@ -313,5 +329,11 @@ def write_league_outputs(res: LeagueResult, out_dir: str | Path, command: str = 
                 "wall_time_s": round(res.wall_time, 3), **{k: round(v, 3) for k, v in res.times.items()},
                 "files": list(files) + [f"tuned/{n}" for n in tuned],
                 "validated_suite": lg.spec.model_dump(mode="json")}
+    # The compiled rig values (SI, afc_mujoco.build.rig_params) of the nominal plant (``rig``) and of
+    # each plant change (``plant_rigs``): what each ran.
+    from ...build import rig_params_of_raw, rig_record
+    rigs = {p: rig_params_of_raw(lg.raw(lg.passive, lg.spec.train[0], p), lg.base_dir) for p in lg.plant_overrides}
+    nominal = rigs.pop(next(iter(lg.plant_overrides)))
+    manifest.update(**rig_record(nominal), plant_rigs=rigs)
     files["manifest.json"] = json_text(manifest)
     return write_folder(out_dir, {**files, **{f"tuned/{n}": text for n, text in tuned.items()}}, "league")

@@ -2,7 +2,7 @@
 the MOGA study of the seed's publication list ("Estimation Parameters of Hybrid Control
 Schemes For Suspension System: A MOGA Approach", Zain et al., CIM07).
 
-    afc-mujoco optimise scenarios/studies/moga_pid_afc_bump_utm_rig.toml [--workers N] [--out DIR] [--set KEY=VALUE]
+    afc-mujoco optimise scenarios/studies/moga_pid_afc_bump_utm_rig.toml [--executor SPEC] [--out DIR] [--set KEY=VALUE]
 
 A study names a base scenario, the run to tune, the keys of that run with bounds
 (``pid.kp``, ``afc.estimator.mass_ratio``...), the objectives (metrics of
@@ -18,10 +18,11 @@ objective, is recorded with its message, and never enters the front.
 
 NSGA-II: pymoo's defaults (SBX crossover, polynomial mutation, duplicate elimination),
 ``population`` individuals, ``generations`` offspring generations after the initial one:
-population × (generations + 1) evaluations; ``seed`` seeds pymoo.  ``--workers N`` (N > 1)
-evaluates each generation on a process pool of N workers, the sweep's ``process:N``
-(:mod:`afc_mujoco.studies.executors`; workers headless); the evaluations are deterministic
-and independent, so every file but manifest.json is byte-identical whatever N.
+population × (generations + 1) evaluations; ``seed`` seeds pymoo.  ``--executor SPEC`` (the
+sweep's and the league's: ``serial``, the default, ``process:N``, ``dask-local:N``, ``dask://host:port``;
+:mod:`afc_mujoco.studies.executors`; workers headless) is where each generation's evaluations run;
+``--workers N`` is its deprecated alias (``process:N``).  The evaluations are deterministic and
+independent, so every file but manifest.json is byte-identical whatever the executor.
 
 The Pareto front is the non-dominated set of *all* successful evaluations (an archive:
 NSGA-II's last population may have lost some).  The chosen point, by ``[choice]``:

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ... import assets
+from ...paths import find_study
 from ...commands import STUDY_COMMANDS
-from ...errors import ScenarioError
 from ...staging import check_out_dir
 from ..common import add_study_arguments, progress_log
 from .config import load_optimise_study
 from .report import write_optimise_outputs
+from ..executors import add_executor_argument, announce, executor_spec, study_executor
 from .run import run_optimise
 
 __all__ = ["add_cli", "cli_main"]
@@ -25,20 +25,21 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
                                           "ready-to-run scenario, plots and manifest.json.")
     add_study_arguments(p, "scenarios/studies/moga_pid_afc_bump_utm_rig.toml",
                         "--set population=8 --set duration=1")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="evaluate each generation on a pool of N processes [1: serial]; results are identical")
+    add_executor_argument(p, "evaluations of each generation", workers_alias=True)
     p.set_defaults(func=cli_main)
     return p
 
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco optimise``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
-    if args.workers < 1:
-        raise ScenarioError([f"--workers: must be >= 1, got {args.workers}"])
-    st = load_optimise_study(assets.resolve_named(args.study, "studies"), args.overrides)
+    spec = executor_spec(args)     # before the study is read: a bad flag is refused first
+    st = load_optimise_study(find_study(args.study, "studies"), args.overrides)
     out = args.out if args.out is not None else Path("runs") / st.spec.name
     check_out_dir(out, "optimise")
-    res = run_optimise(st, args.workers, progress_log(args))
+    log = progress_log(args)
+    with study_executor(spec) as ex:
+        announce(ex, log)
+        res = run_optimise(st, ex, log)
     files = write_optimise_outputs(res, out)
     ch = res.evaluations[res.chosen]
     print(f"{len(res.evaluations)} evaluations ({sum(e['status'] != 'ok' for e in res.evaluations)} failed), "
@@ -51,6 +52,6 @@ def cli_main(args) -> int:
     for n, m in res.verification["runs"].items():
         print(f"{n:<{w}} " + " ".join(f"{m[o]:>24.6g}" for o in objs))
     print(f"the written scenario reproduces the chosen point: {res.verification['reproduced']}")
-    print(f"wrote {len(files)} files to {out}/ ({len(res.evaluations)} evaluations, {res.wall_time:.1f} s, "
-          f"{args.workers} worker(s)); run the chosen gains: afc-mujoco run {out / 'chosen_scenario.toml'}")
+    print(f"wrote {len(files)} files to {out}/ ({len(res.evaluations)} evaluations, {res.wall_time:.1f} s of wall-clock time, "
+          f"{res.executor}); run the chosen gains: afc-mujoco run {out / 'chosen_scenario.toml'}")
     return 0

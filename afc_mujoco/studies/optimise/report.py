@@ -12,7 +12,7 @@ from ..sweep.report import axis_label
 from ..common import manifest_base
 from .run import OptimiseResult
 
-__all__ = ["evaluations_csv", "front_csv", "pareto_figure", "metrics_document", "report_markdown",
+__all__ = ["evaluations_csv", "front_csv", "feasible", "pareto_figure", "metrics_document", "report_markdown",
            "write_optimise_outputs"]
 
 def evaluations_csv(res: OptimiseResult) -> str:
@@ -32,24 +32,51 @@ def front_csv(res: OptimiseResult) -> str:
     return csv_text(head, rows)
 
 
+def feasible(metrics: dict, limits: dict) -> bool:
+    """Whether one evaluation's metrics meet every limit of the choice (``metric <= limit``)."""
+    return all(metrics[k] <= lim for k, lim in limits.items())
+
+
 def pareto_figure(res: OptimiseResult) -> bytes:
+    """PNG bytes: each pair of objectives, the evaluations that meet the choice's limits (filled
+    dots) and those that break one (grey crosses), the Pareto front ringed, the chosen point a star
+    (green when it meets the limits, red-edged and said so in the legend when no front point does),
+    the baseline runs in their :mod:`afc_mujoco.palette` colours, the limits dotted."""
+    from ...palette import mpl_colours
     plt = pyplot()
     st, objs = res.study, res.study.spec.objectives
     pairs = [(a, b) for i, a in enumerate(objs) for b in objs[i + 1:]]
     fig, axes = plt.subplots(1, len(pairs), figsize=(5.2 * len(pairs), 4.6), squeeze=False)
+    limits = dict(st.spec.choice.limits)
     ok = [e for e in res.evaluations if e["status"] == "ok"]
+    good = [e for e in ok if feasible(e["metrics"], limits)]
+    bad = [e for e in ok if not feasible(e["metrics"], limits)]
     fr = [res.evaluations[i] for i in res.front]
     ch = res.evaluations[res.chosen]
+    met = feasible(ch["metrics"], limits)
     base = {n: m for n, m in res.verification["runs"].items() if n != st.run_name}
+    base_colour = mpl_colours(base)
+    rule = res.choice_note["rule"]
     for ax, (a, b) in zip(axes[0], pairs):
-        ax.scatter([e["metrics"][a] for e in ok], [e["metrics"][b] for e in ok], s=12, c="0.75",
-                   label=f"evaluated ({len(ok)})")
-        ax.scatter([e["metrics"][a] for e in fr], [e["metrics"][b] for e in fr], s=26, c="tab:blue",
-                   label=f"Pareto front ({len(fr)})")
-        ax.scatter([ch["metrics"][a]], [ch["metrics"][b]], s=180, marker="*", c="tab:red", zorder=5,
-                   label=f"chosen ({res.choice_note['rule']})")
+        ax.scatter([e["metrics"][a] for e in good], [e["metrics"][b] for e in good], s=14, c="tab:blue", alpha=0.55,
+                   marker="o", gid="feasible",
+                   label=(f"meets the limits ({len(good)})" if limits else f"evaluated ({len(good)}, no limits)"))
+        if bad:
+            ax.scatter([e["metrics"][a] for e in bad], [e["metrics"][b] for e in bad], s=16, c="0.6",
+                       marker="x", linewidths=0.9, gid="infeasible", label=f"breaks a limit ({len(bad)})")
+        ax.scatter([e["metrics"][a] for e in fr], [e["metrics"][b] for e in fr], s=44, facecolors="none",
+                   edgecolors="k", linewidths=0.9, gid="front", label=f"Pareto front ({len(fr)})")
+        if met:
+            ax.scatter([ch["metrics"][a]], [ch["metrics"][b]], s=230, marker="*", c="tab:green", edgecolors="k",
+                       linewidths=0.8, zorder=5, gid="chosen",
+                       label=f"chosen ({rule})" + (": meets the limits" if limits else ""))
+        else:
+            ax.scatter([ch["metrics"][a]], [ch["metrics"][b]], s=230, marker="*", c="white", edgecolors="tab:red",
+                       linewidths=1.8, zorder=5, gid="chosen",
+                       label=f"chosen ({rule}): BREAKS the limits")   # no front point meets them
         for (n, m), mk in zip(base.items(), "sD^v<>"):
-            ax.scatter([m[a]], [m[b]], s=60, marker=mk, facecolors="none", edgecolors="k", label=n)
+            ax.scatter([m[a]], [m[b]], s=60, marker=mk, facecolors="none", edgecolors=base_colour[n],
+                       linewidths=1.4, label=n)
         for k, lim in st.spec.choice.limits.items():
             if k == a:
                 ax.axvline(lim, color="tab:red", linestyle=":", linewidth=1)
@@ -69,9 +96,11 @@ def pareto_figure(res: OptimiseResult) -> bytes:
         ax.set_xlabel(axis_label(a, metric_unit(a)))
         ax.set_ylabel(axis_label(b, metric_unit(b)))
         ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=7)
+    # Below the axes: inside, it covered the front's corner (where the chosen point often is).
+    axes[0][0].legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=2, fontsize=7, frameon=False)
     fig.suptitle(f"{st.spec.name}: NSGA-II over {', '.join(st.keys)} of run {st.run_name!r} "
                  f"(front of all evaluations; dotted: limits)", fontsize=9)
+    fig.set_figheight(5.4)
     fig.tight_layout()
     return png_bytes(fig)
 
@@ -126,7 +155,7 @@ def report_markdown(res: OptimiseResult) -> str:
 def _manifest(res: OptimiseResult, files: list[str]) -> dict:
     st = res.study
     return {"command": "optimise", "study": st.spec.name, "study_file": st.source, "study_sha256": st.sha256, "seed": st.spec.seed,
-            "workers": res.workers, **manifest_base("pymoo"), "wall_time_s": round(res.wall_time, 3),
+            "workers": res.workers, "executor": res.executor, **manifest_base("pymoo"), "wall_time_s": round(res.wall_time, 3),
             "evaluation_wall_time_s": round(sum(e["wall_time"] for e in res.evaluations), 3),
             "files": files, "validated_study": st.spec.model_dump(mode="json")}
 

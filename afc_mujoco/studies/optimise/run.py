@@ -3,6 +3,7 @@ and its scenario, re-simulated as a check."""
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import copy
 import math
 import os
@@ -161,12 +162,20 @@ class OptimiseResult:
     choice_note: dict
     scenario_text: str               # chosen_scenario.toml
     verification: dict
-    workers: int
-    wall_time: float
+    workers: int                     # the executor's workers (1: serial)
+    wall_time: float                 # [s] of wall-clock time
+    executor: str = "serial"         # what the evaluations ran on (its ``describe``)
 
 
-def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] = lambda s: None) -> OptimiseResult:
-    """NSGA-II over the study's variables; the front, the chosen point, its scenario, checked."""
+def run_optimise(st: LoadedStudy, executor: "cf.Executor | str | int | None" = "serial",
+                 log: Callable[[str], None] = lambda s: None) -> OptimiseResult:
+    """NSGA-II over the study's variables; the front, the chosen point, its scenario, checked.
+
+    executor: where each generation's evaluations run -- an Executor (left to its owner), a spec for
+    :func:`~afc_mujoco.studies.executors.make_executor`, or (as before) a number of workers N
+    (``process:N``; 1 = serial).  The results are identical whatever it is."""
+    if isinstance(executor, int) and not isinstance(executor, bool):
+        executor = "serial" if executor <= 1 else f"process:{executor}"
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
@@ -208,7 +217,9 @@ def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] =
                 f"({len(todo)} simulated, {n_fail} failed), {len(evals)} so far")
             self.generation += 1
 
-    with study_executor("serial" if workers <= 1 else f"process:{workers}") as ex:
+    with study_executor(executor) as ex:
+        workers = max(1, int(getattr(ex, "workers", 1)))
+        described = str(getattr(ex, "describe", "serial"))
         minimize(Gains(), NSGA2(pop_size=spec.population), ("n_gen", spec.generations + 1),
                  seed=spec.seed, verbose=False)
 
@@ -239,7 +250,8 @@ def run_optimise(st: LoadedStudy, workers: int = 1, log: Callable[[str], None] =
     verification = verify(text, st, evals[chosen])
     log(f"front: {len(front)} points; chosen evaluation {chosen}: "
         + ", ".join(f"{k} = {v:.4g}" for k, v in zip(st.keys, evals[chosen]["x"])))
-    return OptimiseResult(st, evals, front, chosen, note, text, verification, workers, time.perf_counter() - t0)
+    return OptimiseResult(st, evals, front, chosen, note, text, verification, workers,
+                          time.perf_counter() - t0, described)
 
 
 def verify(text: str, st: LoadedStudy, chosen: dict) -> dict:

@@ -61,13 +61,13 @@ index so every file but ``manifest.json`` is byte-identical whatever the
 executor:
 
 ``results.csv``, ``.parquet``  one row per case x run: case, seed, every swept key,
-                               run, controller, every metric, % reduction of the
+                               run, controller, every metric, % change of the
                                headline metrics vs passive and vs pid of the same
-                               case, error (empty when the run succeeded)
+                               case (negative = better), error (empty when the run succeeded)
 ``summary.md``                 a table per grid point and run (mean [min, max] over
                                samples), then the failures
 ``<metric>.png``               the plot metric against ``plot.x``, one line per run
-``<metric>_reduction_vs_passive.png``  its % reduction vs passive, per controller
+``<metric>_change_vs_passive.png``  its % change vs passive (negative = better), per controller
 ``manifest.json``              versions, sweep hash, root seed, executor, wall times
 
 Each case runs in a worker (:func:`run_case`) and sends back only its metrics,

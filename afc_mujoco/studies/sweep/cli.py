@@ -6,10 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from ... import assets
+from ...paths import find_study
 from ...commands import STUDY_COMMANDS
 from ...staging import check_out_dir
-from ..executors import EXECUTOR_HELP, study_executor
+from ..executors import add_executor_argument, announce, executor_spec, study_executor
 from .config import case_overrides, load_sweep
 from .report import results_table, summary_markdown, write_sweep_outputs
 from .run import run_sweep
@@ -22,7 +22,7 @@ def add_cli(subparsers) -> None:
                               description="Run every case of a sweep file (scenarios/sweeps/README.md) and "
                                           "write results.csv/.parquet, summary.md, plots and manifest.json.")
     p.add_argument("sweep", help="sweep TOML file, e.g. scenarios/sweeps/payload.toml")
-    p.add_argument("--executor", default="process", metavar="SPEC", help=EXECUTOR_HELP)
+    add_executor_argument(p)
     p.add_argument("--out", type=Path, help="output folder [runs/<sweep name>/]")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key in every case, after the file's `set` (repeatable)")
@@ -35,7 +35,7 @@ def add_cli(subparsers) -> None:
 
 def cli_main(args) -> int:
     """Run ``afc-mujoco sweep``; bad input raises ScenarioError (the CLI prints it, exit 2)."""
-    sweep = load_sweep(assets.resolve_named(args.sweep, "", "sweeps"), args.overrides, check_cases=args.dry_run)
+    sweep = load_sweep(find_study(args.sweep, "sweeps"), args.overrides, check_cases=args.dry_run)
     if args.dry_run:
         for c in sweep.cases:
             print(f"case {c.index:>5}  seed {c.seed:>10}  {' '.join(case_overrides(c.values))}"
@@ -44,7 +44,8 @@ def cli_main(args) -> int:
         return 0
     out = args.out if args.out is not None else Path("runs") / sweep.spec.name
     check_out_dir(out, "sweep")
-    with study_executor(args.executor) as ex:
+    with study_executor(executor_spec(args)) as ex:
+        announce(ex)
         progress = sys.stderr.isatty() if args.progress is None else args.progress
         result = run_sweep(sweep, ex, progress=progress)
     files = write_sweep_outputs(result, out)

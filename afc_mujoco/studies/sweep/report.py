@@ -15,14 +15,14 @@ import numpy as np
 
 from ...fileio import csv_cell, csv_text, png_bytes, pyplot
 from ...staging import write_folder
-from ...metrics import METRIC_KEYS, TABLE_METRICS, find_baseline, metric_unit
+from ...metrics import CHANGE_CONVENTION, METRIC_KEYS, TABLE_METRICS, change_column, change_pct, find_baseline, metric_unit
 from ..common import manifest_base
 from .run import RunRecord, SweepResult
 
 __all__ = ["HEADLINE_METRICS", "results_table", "results_csv", "results_parquet", "summary_markdown",
            "manifest", "write_sweep_outputs"]
 
-#: Metrics whose % reduction vs passive and vs pid gets a column.
+#: Metrics whose % change vs passive and vs pid gets a column (negative = better: metrics.CHANGE_CONVENTION).
 HEADLINE_METRICS = ("body_disp_rms", "body_acc_rms", "body_acc_wk_rms", "susp_defl_rms",
                     "tyre_defl_rms", "dynamic_tyre_load_ratio")
 BASELINES = ("passive", "pid")
@@ -64,7 +64,7 @@ def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
         for r in cr.runs:
             metric_keys += [k for k in (r.metrics or {}) if k not in metric_keys]
     cols = (["case", "seed"] + sw.keys + ["run", "controller"] + metric_keys
-            + [f"{k}_reduction_vs_{b}_pct" for b in baselines for k in HEADLINE_METRICS] + ["error"])
+            + [change_column(k, b) for b in baselines for k in HEADLINE_METRICS] + ["error"])
     cases = {c.index: c for c in sw.cases}
     rows = []
     for cr in result.cases:
@@ -80,9 +80,7 @@ def results_table(result: SweepResult) -> tuple[list[str], list[list]]:
                 bn = find_baseline(b, names, kinds)
                 bm = by_name[bn].metrics if bn else None
                 for k in HEADLINE_METRICS:
-                    x, xb = (r.metrics or {}).get(k), (bm or {}).get(k)
-                    ok = x is not None and xb is not None and math.isfinite(x) and math.isfinite(xb) and xb != 0
-                    row.append(100.0 * (1.0 - x / xb) if ok else None)
+                    row.append(change_pct((r.metrics or {}).get(k), (bm or {}).get(k)))
             row.append(cr.error or r.error)
             rows.append(row)
     return cols, rows
@@ -138,11 +136,12 @@ def summary_markdown(result: SweepResult, cols, rows) -> str:
               f"- {len(sw.cases)} cases x {len(sw.run_names)} runs; {n_failed} failed run(s)",
               f"- grid: {', '.join(f'`{k}`' for k in spec.grid) or 'none'}; Monte Carlo: "
               + (f"{spec.monte_carlo.n} samples of {', '.join(f'`{k}`' for k in spec.monte_carlo.dists)}"
-                 if spec.monte_carlo else "none"), ""]
+                 if spec.monte_carlo else "none"),
+              f"- changes: {CHANGE_CONVENTION}", ""]
     shown = ["body_acc_rms", "body_disp_rms", "susp_defl_rms", "tyre_defl_rms", "dynamic_tyre_load_ratio"]
-    reds = [c for c in ("body_acc_rms_reduction_vs_passive_pct", "body_acc_rms_reduction_vs_pid_pct") if c in ix]
+    reds = [c for c in (change_column("body_acc_rms", b) for b in BASELINES) if c in ix]
     head = list(spec.grid) + ["run", "n ok", "failed"] + [f"{k} [{_UNITS.get(k, '-')}]" for k in shown] + \
-        [c.replace("body_acc_rms_reduction_vs_", "body acc vs ").replace("_pct", " [%]") for c in reds]
+        [c.replace("body_acc_rms_change_vs_", "body acc change vs ").replace("_pct", " [%]") for c in reds]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     groups: dict[tuple, list] = {}
     for r in rows:
@@ -152,7 +151,7 @@ def summary_markdown(result: SweepResult, cols, rows) -> str:
         ok = [r for r in rs if not r[ix["error"]]]
         cells = list(gv) + [run, str(len(ok)), str(len(rs) - len(ok))]
         cells += [_stat([r[ix[k]] for r in ok], ".4g") for k in shown]
-        cells += [_stat([r[ix[c]] for r in ok], ".1f") for c in reds]
+        cells += [_stat([r[ix[c]] for r in ok], "+.1f") for c in reds]
         lines.append("| " + " | ".join(cells) + " |")
     failed = [r for r in rows if r[ix["error"]]]
     if failed:
@@ -184,7 +183,8 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
     fig, ax = plt.subplots(figsize=(8, 5))
     ys_pos = []
     scatter = xkey not in sw.spec.grid     # a Monte Carlo key: a cloud, no line
-    colour = {n: f"C{i % 10}" for i, n in enumerate(sw.run_names)}
+    from ...palette import mpl_colours
+    colour = mpl_colours(sw.run_names)   # each run's colour in its run's figures and recording
     for i, run in enumerate(runs):
         rs = [r for r in rows if r[ix["run"]] == run]
         pts = sorted((xpos(r[ix[xkey]]), r[ix[ycol]]) for r in rs if not r[ix["error"]] and r[ix[ycol]] is not None)
@@ -195,7 +195,8 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
             if scatter:
                 ax.plot(x, y, "o", ms=4, alpha=0.7, color=colour[run], label=run)
             elif len(ux) < len(x):  # repeated x (Monte Carlo or another key): points + the mean per x
-                ax.plot(ux, [y[x == u].mean() for u in ux], "-", lw=1.4, color=colour[run], label=f"{run} (mean)")
+                ax.plot(ux, [y[x == u].mean() for u in ux], "-o", ms=3.5, lw=1.4, color=colour[run],
+                        label=f"{run} (mean)")   # the marker: a mean at one x alone is still seen
                 ax.plot(x, y, ".", ms=4, alpha=0.4, color=colour[run])
             else:
                 ax.plot(x, y, "-o", ms=3.5, lw=1.4, color=colour[run], label=run)
@@ -221,15 +222,21 @@ def _plot(result: SweepResult, cols, rows, ycol: str, ylabel: str, runs: list[st
 
 
 def manifest(result: SweepResult, files: list[str]) -> dict:
-    """manifest.json: versions, sweep hash, root seed, executor, wall times of every case."""
+    """manifest.json: versions, sweep hash, root seed, executor, wall times of every case, and each
+    case's compiled rig values (``rig``, SI, :func:`afc_mujoco.build.rig_params`; units ``rig_units``)."""
+    from ...build import rig_params_of_raw, rig_units
     sw = result.sweep
+    base = sw.scenario_path.parent.resolve()
+    rigs = {c.index: rig_params_of_raw(c.raw, base) for c in sw.cases}
     return {"command": "sweep", "sweep": sw.spec.name, "sweep_file": sw.source, "sweep_sha256": sw.sha256,
             "scenario_file": str(sw.scenario_path), "root_seed": sw.spec.seed, "seed_by": sw.spec.seed_by,
             "executor": result.executor, "wall_time_s": round(result.wall_time, 4),
             "n_cases": len(sw.cases), **manifest_base("pydantic", "pyarrow", "dask", "distributed"),
             "files": files, "validated_sweep": sw.spec.model_dump(mode="json"),
+            "rig_units": rig_units({k: 0 for v in rigs.values() if v for k in v}),
             "cases": [{"case": c.index, "seed": c.seed, "wall_time_s": round(c.wall_time, 4),
-                       "cpu_time_s": round(c.cpu_time, 4), "worker": c.worker} for c in result.cases]}
+                       "cpu_time_s": round(c.cpu_time, 4), "worker": c.worker, "rig": rigs.get(c.index)}
+                      for c in result.cases]}
 
 
 def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
@@ -243,10 +250,10 @@ def write_sweep_outputs(result: SweepResult, out_dir: str | Path) -> list[Path]:
     m = plot.metric
     files[f"{m}.png"] = _plot(result, cols, rows, m, axis_label(m, metric_unit(m) or _UNITS.get(m, "-")),
                               sw.run_names, plot.log_y)
-    red = f"{m}_reduction_vs_passive_pct"
+    red = change_column(m, "passive")
     if red in cols and m in HEADLINE_METRICS:
         others = [n for n in sw.run_names if n != find_baseline("passive", sw.run_names, sw.run_kinds)]
-        files[f"{m}_reduction_vs_passive.png"] = _plot(result, cols, rows, red, f"{m} reduction vs passive [%]",
+        files[red.removesuffix("_pct") + ".png"] = _plot(result, cols, rows, red, f"{m} change vs passive [%] (negative = better)",
                                                         others, False)
     files["manifest.json"] = json.dumps(manifest(result, sorted(files)), indent=2) + "\n"
     return write_folder(out_dir, files, "sweep")

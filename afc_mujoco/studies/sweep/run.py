@@ -164,7 +164,7 @@ class SweepResult:
 
 def run_sweep(sweep: Sweep, executor: cf.Executor | str | None = None, progress: bool = False) -> SweepResult:
     """Run every case of ``sweep`` on ``executor`` (an Executor, or a spec for
-    :func:`~afc_mujoco.studies.executors.make_executor`; the default is the process pool).
+    :func:`~afc_mujoco.studies.executors.make_executor`; the default is serial).
     A spec's executor is shut down at the end; a given one is left to the caller."""
     with study_executor(executor) as ex:
         return _run_sweep(sweep, ex, progress)
