@@ -20,7 +20,13 @@ __version__ = "0.1.0"
 if not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
     _os.environ.setdefault("MUJOCO_GL", "disable")
 
-__all__ = ["__version__", "load_scenario", "simulate", "ScenarioError", "SimulationError", "make_env", "load_run"]
+# The Gymnasium ids (afc_mujoco/QuarterCar-v0, afc_mujoco/HalfCar-v0): registered without
+# importing gymnasium or MuJoCo here (afc_mujoco.gym_ids).
+from . import gym_ids as _gym_ids  # noqa: E402
+_gym_ids.register_on_import()
+
+__all__ = ["__version__", "load_scenario", "simulate", "ScenarioError", "SimulationError", "make_env", "load_run",
+           "load_response", "load_study", "rig_params"]
 
 
 def __getattr__(name):
@@ -35,7 +41,10 @@ def __getattr__(name):
     if name == "make_env":
         from .env import make_env
         return make_env
-    if name == "load_run":
-        from .results import load_run
-        return load_run
+    if name in ("load_run", "load_response", "load_study"):
+        from . import results
+        return getattr(results, name)
+    if name == "rig_params":   # the compiled rig's values of a scenario (SI): afc_mujoco.build
+        from .build import rig_params
+        return rig_params
     raise AttributeError(name)

@@ -21,7 +21,8 @@ the actuator's command range; [N] for the ideal strut).  Force bounds: the
 and ignores the action (bounds 0).  An action is one real number or an array of
 shape (1,); another shape, a string, a bool or a complex is a ValueError (a NaN is
 passed on: MuJoCo flags it and the step diverges).  As dm_env has it, a ``step``
-after the last one starts a new episode.
+after the last one starts a new episode.  :meth:`RigEnvironment.set_road` drives the next
+episodes over another road (the Gymnasium env's ``random_road``: a new realisation per reset).
 
 Observation (``observation_spec``): a dict of scalars, the rig computer's
 sensor readings :data:`~afc_mujoco.rig.contract.OBSERVATION_KEYS` -- ``t`` [s],
@@ -169,13 +170,8 @@ class RigEnvironment(control.Environment):
         physics = RigPhysics.from_mj_model(model)
         physics.divergence_limit = sc.sim.divergence_limit
         n, n_sub = sc.n_control_steps, sc.sim.n_sub_steps
-        sensors = None
-        if needs_model(sc.sensors, sc.daq):
-            sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, sc.seed, physics_dt=sc.sim.timestep,
-                                  force_scale=getattr(getattr(adapter, "model", None), "force_scale", None))
-        faults = FaultSchedule(sc.faults, adapter) if sc.faults else None
-        task = RigTask(road if road is not None else make_scenario_road(sc), n, sc.sim.timestep, n_sub, adapter,
-                       sensors=sensors, faults=faults)
+        self.scenario, self.adapter = sc, adapter
+        task = self._make_task(road if road is not None else make_scenario_road(sc), sc.seed)
         super().__init__(physics, task, time_limit=float("inf"), n_sub_steps=n_sub)
         # The episode is exactly the scenario's control steps (the road is sampled
         # for them); an integer limit avoids a float time_limit / dt rounding.
@@ -194,6 +190,24 @@ class RigEnvironment(control.Environment):
         self._row = np.zeros(len(TRACE_ROW))
         self._obs = None
         self.ended_by: str | None = None
+
+    def _make_task(self, road, seed: int) -> RigTask:
+        """The task of an episode on ``road``, its sensor models' noise seeded by ``seed``."""
+        sc, adapter = self.scenario, self.adapter
+        sensors = None
+        if needs_model(sc.sensors, sc.daq):
+            sensors = SensorModel(sc.sensors, sc.daq, sc.sim.control_timestep, seed, physics_dt=sc.sim.timestep,
+                                  force_scale=getattr(getattr(adapter, "model", None), "force_scale", None))
+        faults = FaultSchedule(sc.faults, adapter) if sc.faults else None
+        return RigTask(road, sc.n_control_steps, sc.sim.timestep, sc.sim.n_sub_steps, adapter,
+                       sensors=sensors, faults=faults)
+
+    def set_road(self, road, seed: int | None = None) -> None:
+        """Drive the next episodes over ``road`` (``road(t) -> (z, zd, zdd)``, exact over the
+        scenario's duration), the sensor noise seeded by ``seed`` (None: the scenario's seed);
+        takes effect at the next :meth:`reset`."""
+        self._task = self._make_task(road, self.scenario.seed if seed is None else seed)
+        self._reset_next_step = True
 
     @staticmethod
     def _action_bound(sc, adapter, action, force_bound, loop) -> float:

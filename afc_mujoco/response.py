@@ -26,7 +26,9 @@ converters or faults); otherwise the run has measured curves only.
 
 Outputs in ``--out`` (default ``runs/<scenario>_response/``), each written
 atomically: ``response.csv`` (run, quantity, source, frequency_hz, magnitude,
-phase_deg, coherence), ``response.png`` and ``manifest.json``.
+phase_deg -- unwrapped along frequency per run, quantity and source --, coherence),
+``response.png`` and ``manifest.json``.  :func:`afc_mujoco.results.load_response` reads
+the folder back as python-control ``FrequencyResponseData``.
 """
 
 from __future__ import annotations
@@ -331,6 +333,20 @@ def frequency_responses(sc, settings: ResponseSettings = ResponseSettings(), run
     return out
 
 
+def phase_deg(h) -> np.ndarray:
+    """Phase [deg] of a response along its (rising) frequencies, unwrapped (``numpy.unwrap``):
+    consecutive values differ by less than 180 deg, so a curve has no wrap line."""
+    return np.degrees(np.unwrap(np.angle(np.asarray(h))))
+
+
+def _aligned(phase: np.ndarray, f: np.ndarray, ref: np.ndarray | None, f_ref: np.ndarray | None) -> np.ndarray:
+    """``phase`` shifted by whole turns to agree with ``ref`` at ref's first frequency: unwrapping
+    from a first phase at ±180 deg (the body acceleration at low frequency) may start a turn apart."""
+    if ref is None or not len(ref) or not len(phase):
+        return phase
+    return phase - 360.0 * np.round((np.interp(f_ref[0], f, phase) - ref[0]) / 360.0)
+
+
 def response_rows(responses: dict) -> list[list]:
     """Rows of response.csv (run, quantity, source, frequency_hz, magnitude, phase_deg, coherence)."""
     rows = []
@@ -341,8 +357,12 @@ def response_rows(responses: dict) -> list[list]:
                 continue
             for q in QUANTITIES:
                 coh = r.get(f"coherence_{q}")
+                phase = phase_deg(r[q])
+                if source == "analytic" and both["measured"] is not None:
+                    m = both["measured"]
+                    phase = _aligned(phase, r["frequency_hz"], phase_deg(m[q]), m["frequency_hz"])
                 for j, (f, h) in enumerate(zip(r["frequency_hz"], r[q])):
-                    rows.append([run, q, source, float(f), float(abs(h)), float(np.degrees(np.angle(h))),
+                    rows.append([run, q, source, float(f), float(abs(h)), float(phase[j]),
                                  None if coh is None else float(coh[j])])
     return rows
 
@@ -358,15 +378,15 @@ def response_figure(responses: dict, title: str) -> bytes:
         for j, (q, unit) in enumerate(QUANTITIES.items()):
             m, a = both["measured"], both["analytic"]
             axes[0, j].loglog(m["frequency_hz"], np.abs(m[q]), "o", ms=3, color=c, label=f"{run} (measured)")
-            axes[1, j].semilogx(m["frequency_hz"], np.degrees(np.angle(m[q])), "o", ms=3, color=c)
+            axes[1, j].semilogx(m["frequency_hz"], phase_deg(m[q]), "o", ms=3, color=c)
             if a is not None:
                 axes[0, j].loglog(a["frequency_hz"], np.abs(a[q]), "-", lw=1, color=c, label=f"{run} (linear model)")
-                axes[1, j].semilogx(a["frequency_hz"], np.degrees(np.angle(a[q])), "-", lw=1, color=c)
+                axes[1, j].semilogx(a["frequency_hz"], _aligned(phase_deg(a[q]), a["frequency_hz"], phase_deg(m[q]),
+                                                                m["frequency_hz"]), "-", lw=1, color=c)
             axes[0, j].set_title(q.replace("_", " "))
             axes[0, j].set_ylabel(f"|H| [{unit}]")
             axes[1, j].set_ylabel("phase [deg]")
             axes[1, j].set_xlabel("frequency [Hz]")
-            axes[1, j].set_ylim(-185, 185)
     for ax in axes.flat:
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend(fontsize=7, loc="lower left")
@@ -380,11 +400,13 @@ def write_response(sc, responses: dict, settings: ResponseSettings, out: Path, w
     from .fileio import csv_text, json_text, versions
     from .staging import write_folder
     from .scenario import scenario_hash
+    from .build import rig_manifest
     header = ["run", "quantity", "source", "frequency_hz", "magnitude", "phase_deg", "coherence"]
     manifest = {"command": "response", "scenario": sc.name, "scenario_file": sc.source, "scenario_sha256": scenario_hash(sc),
                 "settings": asdict(settings), "lines_hz": [float(f) for f in settings.lines()],
                 "units": QUANTITIES, "analytic": {k: v["analytic"] is not None for k, v in responses.items()},
-                "wall_time_s": round(wall_time, 3), "versions": versions()}
+                "wall_time_s": round(wall_time, 3), "versions": versions(),
+                **rig_manifest(sc)}   # the compiled rig's values (SI) and units
     return write_folder(out, {"response.csv": csv_text(header, response_rows(responses)),
                               "response.png": response_figure(responses, sc.name),
                               "manifest.json": json_text(manifest)}, "response")

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import reprlib
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from dm_control.rl import control
@@ -105,39 +104,8 @@ def controller_failure(sc, run: str, kind: str, step: int, dt: float, exc: BaseE
                            f"controller {kind!r} {what}; the run ends there")
 
 
-@dataclass
-class RunResult:
-    """One controller's run: timeseries columns (SI) and metrics."""
-
-    name: str
-    controller: str
-    timeseries: dict[str, np.ndarray]
-    metrics: dict[str, float]
-    rig: dict[str, float]
-    wall_time: float = 0.0
-    model: object = field(default=None, repr=False)  # compiled mujoco.MjModel (geometry)
-
-    def to_dataframe(self, what: str = "timeseries"):
-        """pandas DataFrame of the ``"timeseries"`` or ``"metrics"`` (:func:`afc_mujoco.results.run_dataframe`)."""
-        from .results import run_dataframe
-        return run_dataframe(self, what)
-
-
-@dataclass
-class Result:
-    scenario: Scenario
-    runs: dict[str, RunResult]
-    wall_time: float
-    comparison: tuple[str, str] | None = None  # (markdown, csv)
-    reductions: dict = field(default_factory=dict)
-    #: Runs that diverged (``simulate(..., keep_going=True)``): name -> {"controller", "error"}.
-    failed: dict[str, dict] = field(default_factory=dict)
-
-    def to_dataframe(self, what: str = "metrics"):
-        """pandas DataFrame of the ``"metrics"`` (a row per run) or the long-format
-        ``"timeseries"`` (:func:`afc_mujoco.results.result_dataframe`)."""
-        from .results import result_dataframe
-        return result_dataframe(self, what)
+# MuJoCo-free, so that results.load_run reads a folder without importing MuJoCo.
+from .result_types import Result, RunResult  # noqa: E402,F401
 
 
 def simulate_run(sc: Scenario, index: int = 0, force_loop=None) -> RunResult:

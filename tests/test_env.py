@@ -120,7 +120,7 @@ def test_gym_env_passes_the_checker_and_rolls_out():
     env = gym.make("afc_mujoco/QuarterCar-v0", scenario="lqr_hinf_iso8608", overrides=["duration=0.5"])
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=1)
-    assert obs.shape == (len(OBSERVATION_KEYS),) and info["run"] == "lqr"
+    assert obs.shape == (len(OBSERVATION_KEYS) - 1,) and info["run"] == "lqr" and info["t"] == 0.0  # t in info
     n, total = 0, 0.0
     while True:
         obs, r, terminated, truncated, info = env.step(env.action_space.sample())
