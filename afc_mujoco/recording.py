@@ -32,23 +32,32 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from .palette import colours as _palette_colours
 from .rig.contract import BODY, PISTON, WHEEL
 
-__all__ = ["write_recording", "blueprint", "PANELS"]
+__all__ = ["write_recording", "blueprint", "run_colours", "PANELS"]
 
-#: Time-series panels of the default blueprint: (quantity, title with unit).
+#: Time-series panels of the default blueprint: (quantity, title with unit).  Short: a panel of the
+#: grid is ~1/3 of the window wide and the viewer cuts a longer title ("Sprung mass displacement z_").
 PANELS = (
-    ("body_disp", "Sprung mass displacement z_s [m]"),
-    ("susp_defl", "Suspension deflection z_s - z_u [m]"),
-    ("body_acc", "Body acceleration [m/s²]"),
-    ("tyre_defl", "Tyre deflection z_u - z_r [m]"),
-    ("force", "Strut force f_act, command f_cmd [N]"),
+    ("body_disp", "Body z_s [m]"),
+    ("susp_defl", "Susp. z_s-z_u [m]"),
+    ("body_acc", "Body acc. [m/s²]"),
+    ("tyre_defl", "Tyre z_u-z_r [m]"),
+    ("force", "Strut force [N]"),
 )
+#: Title of the road panel.
+ROAD_TITLE = "Road z_r [m]"
 
 #: The moving bodies and the trace column of each one's vertical displacement.
 _MOVING = {BODY: "z_s", WHEEL: "z_u", PISTON: "z_r"}
-_RUN_COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14),
-                (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
+
+
+def run_colours(run_names) -> dict[str, tuple[int, int, int]]:
+    """{run: RGB 0-255} the recording logs for each run (its curves, label and strut): the
+    colours of :func:`afc_mujoco.palette.colours`, the ones of every figure."""
+    return _palette_colours(run_names)
+
 
 
 #: Frame rate of the 3D rig [Hz]: the plots keep every sample, the animation
@@ -63,12 +72,11 @@ SPACING = 1.3
 
 def blueprint(run_names: list[str], signals: bool = False) -> rrb.Blueprint:
     """The default layout: the 3D rigs left (framed by the camera), the response,
-    road and controller-signal panels right.  The plots carry no legend box (it
-    covered the curves): each run's colour is its label's above its rig in 3D,
-    and hovering a curve names it."""
-    legend = rrb.PlotLegend(visible=False)
+    road and controller-signal panels right, each with its legend (run names in
+    their colours; the viewer's legend button hides it where it covers a curve)."""
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)
     plots = [rrb.TimeSeriesView(origin=f"/plots/{q}", name=title, plot_legend=legend) for q, title in PANELS]
-    plots.append(rrb.TimeSeriesView(origin="/plots/road", name="Road displacement z_r [m]", plot_legend=legend))
+    plots.append(rrb.TimeSeriesView(origin="/plots/road", name=ROAD_TITLE, plot_legend=legend))
     if signals:
         plots.append(rrb.TimeSeriesView(origin="/signals", name="Controller signals (SI)", plot_legend=legend))
     cx = 0.5 * SPACING * max(len(run_names) - 1, 0)
@@ -178,14 +186,15 @@ def write_recording(path: str | Path, scenario_name: str, runs: dict, models: di
         if half:
             _log_half_cars(rec, runs, models, speed)
         span = SPACING * (len(runs) - 1)
+        palette = run_colours(runs)
         for i, (name, run) in enumerate(runs.items() if not half else ()):
             ts = run.timeseries
             model = models[name]
             root = f"/rig/{name}"
             x_off = SPACING * i
-            colour = _RUN_COLOURS[i % len(_RUN_COLOURS)]
+            colour = palette[name]
             _log_static_geometry(rec, model, root, x_off, floor_span=span if i == 0 else None)
-            _log_rig_motion(rec, model, root, x_off, ts, colour, name)
+            _log_rig_motion(rec, model, root, x_off, ts, colour, name, stagger=i % 2)
             ts = _decimated(ts, PLOT_RATE)
             times = rr.TimeColumn("time", duration=ts["t"])
             series = {"body_disp": ts["z_s"], "susp_defl": ts["susp_defl"], "body_acc": ts["body_acc"],
@@ -226,9 +235,10 @@ def _log_half_cars(rec, runs: dict, models: dict, speed: float | None) -> None:
     """Every half-car run: its car in a lane of its own, its curves."""
     from . import recording_half_car as hc
     span = hc.LANE * (len(runs) - 1)
+    palette = run_colours(runs)
     for i, (name, run) in enumerate(runs.items()):
         model, root, y_off = models[name], f"/rig/{name}", hc.LANE * i
-        colour = _RUN_COLOURS[i % len(_RUN_COLOURS)]
+        colour = palette[name]
         moving = {model.body(b).name for b in range(1, model.nbody)}
         _log_static_geometry(rec, model, root, 0.0, floor_span=span if i == 0 else None, moving=moving,
                              y_offset=y_off, lanes=True)
@@ -249,9 +259,10 @@ def _decimated(ts: dict, rate: float) -> dict:
     return {k: np.asarray(v)[::step] for k, v in ts.items()}
 
 
-def _log_rig_motion(rec, model, root: str, x_off: float, ts: dict, colour, name: str) -> None:
+def _log_rig_motion(rec, model, root: str, x_off: float, ts: dict, colour, name: str, stagger: int = 0) -> None:
     """The moving bodies, the suspension spring and the tyre spring at :data:`FRAME_RATE`,
-    and the run's label above its rig, tinted with its plot colour."""
+    and the run's label above its rig, tinted with its plot colour (every other rig's label
+    ``stagger``-ed higher: side by side, long names ran into each other)."""
     t = ts["t"]
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     idx = np.arange(0, len(t), max(1, int(round(1.0 / (FRAME_RATE * dt)))))
@@ -265,22 +276,27 @@ def _log_rig_motion(rec, model, root: str, x_off: float, ts: dict, colour, name:
         tr[:, 2] = base[2] + ts[col][idx]
         z[b] = tr[:, 2]
         rec.send_columns(f"{root}/{b}", indexes=[frames], columns=rr.Transform3D.columns(translation=tr))
+    # Drawn in front of the tyre (towards the camera, past its half width): at y = 0 the tyre
+    # spring lay inside the tyre's cylinder and was never seen.
     strips = {"suspension_spring": _zigzag(z[WHEEL], z[BODY], x_off - 0.12, 0.04),
               "tyre_spring": _zigzag(z[PISTON], z[WHEEL], x_off, 0.05, turns=3)}
+    for pts in strips.values():
+        pts[:, :, 1] = _FRONT
     light = tuple(int(0.6 * v + 100) for v in colour)
     for part, pts in strips.items():
         ent = f"{root}/{part}"
-        rec.log(ent, rr.LineStrips3D.from_fields(colors=[light], radii=[0.006]), static=True)
+        rec.log(ent, rr.LineStrips3D.from_fields(colors=[light], radii=[0.008 if part == "tyre_spring" else 0.006]),
+                static=True)
         rec.send_columns(ent, indexes=[frames],
                          columns=rr.LineStrips3D.columns(strips=pts).partition(np.ones(len(idx), int)))
     # Damper and strut: a straight rod beside the spring, from wheel to body.
-    rod = np.stack([np.stack([np.full(len(idx), x_off + 0.12), np.zeros(len(idx)), z[WHEEL]], 1),
-                    np.stack([np.full(len(idx), x_off + 0.12), np.zeros(len(idx)), z[BODY]], 1)], 1)
+    rod = np.stack([np.stack([np.full(len(idx), x_off + 0.12), np.full(len(idx), _FRONT), z[WHEEL]], 1),
+                    np.stack([np.full(len(idx), x_off + 0.12), np.full(len(idx), _FRONT), z[BODY]], 1)], 1)
     rec.log(f"{root}/damper_strut", rr.LineStrips3D.from_fields(colors=[colour], radii=[0.015]), static=True)
     rec.send_columns(f"{root}/damper_strut", indexes=[frames],
                      columns=rr.LineStrips3D.columns(strips=rod).partition(np.ones(len(idx), int)))
     _log_road_ahead(rec, root, x_off, t, ts["z_r"], idx, frames, z[PISTON] - ts["z_r"][idx])
-    top = float(np.max(z[BODY])) + 0.35
+    top = float(np.max(z[BODY])) + 0.35 + 0.2 * stagger
     rec.log(f"{root}/label", rr.Points3D([[x_off, 0.0, top]], labels=[name], colors=[colour], radii=[0.02],
                                          show_labels=True), static=True)
 
@@ -299,7 +315,7 @@ def _log_road_ahead(rec, root: str, x_off: float, t: np.ndarray, z_r: np.ndarray
     # Past the end of the run the road holds its last value (np.interp clamps).
     pts[:, :, 2] = z0[:, None] + np.interp(t[idx][:, None] + ahead[None, :], t, z_r)
     ent = f"{root}/road_ahead"
-    rec.log(ent, rr.LineStrips3D.from_fields(colors=[(20, 20, 20)], radii=[0.008]), static=True)
+    rec.log(ent, rr.LineStrips3D.from_fields(colors=[ROAD_COLOUR], radii=[0.01]), static=True)
     rec.send_columns(ent, indexes=[frames],
                      columns=rr.LineStrips3D.columns(strips=pts.astype(np.float32)).partition(np.ones(len(idx), int)))
 
@@ -310,6 +326,12 @@ def _log_road_ahead(rec, root: str, x_off: float, t: np.ndarray, z_r: np.ndarray
 ROAD_AHEAD = 1.0
 ROAD_LENGTH = 0.7
 _ROAD_POINTS = 41
+#: Colour of the road drawn in 3D (RGB 0-255): amber, seen on the web viewer's white background, the
+#: desktop viewer's dark one and the mid-grey floor alike (near-black was lost on the dark background,
+#: grey on the floor).
+ROAD_COLOUR = (235, 175, 0)
+#: Where the springs and the strut are drawn [m along y]: in front of the tyre (half width 0.095 m).
+_FRONT = -0.14
 
 #: Longest wait for the recording to reach the disk [s].
 _FLUSH_TIMEOUT = 300.0

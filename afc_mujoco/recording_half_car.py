@@ -29,15 +29,15 @@ from .halfcar.contract import BODY, CORNERS, TRACE_COLUMNS, HalfCarParams, corne
 __all__ = ["PANELS", "LANE", "blueprint", "log_run", "log_plots", "body_quaternions", "signal_columns"]
 
 #: Time-series panels of the half car's blueprint: (quantity, title with unit).
-PANELS = (
+PANELS = (   # short titles: the viewer cuts what does not fit a panel of the grid
     ("heave", "Heave z [m]"),
-    ("pitch", "Pitch θ [rad], nose up +"),
-    ("front_susp_defl", "Front suspension deflection [m]"),
-    ("rear_susp_defl", "Rear suspension deflection [m]"),
-    ("front_tyre_force", "Front tyre force [N]"),
-    ("rear_tyre_force", "Rear tyre force [N]"),
-    ("force", "Strut forces f_act, commands f_cmd [N]"),
-    ("road", "Road z_r front, rear [m]"),
+    ("pitch", "Pitch θ [rad]"),
+    ("front_susp_defl", "Front susp. [m]"),
+    ("rear_susp_defl", "Rear susp. [m]"),
+    ("front_tyre_force", "Front tyre [N]"),
+    ("rear_tyre_force", "Rear tyre [N]"),
+    ("force", "Strut forces [N]"),
+    ("road", "Road z_r [m]"),
 )
 
 #: Spacing of the cars' lanes along y [m].
@@ -56,7 +56,7 @@ def signal_columns(ts: dict) -> list[str]:
 
 def blueprint(run_names: list[str], signals: bool = False) -> rrb.Blueprint:
     """The 3D cars left (seen from their left side and above), the panels of :data:`PANELS` right."""
-    legend = rrb.PlotLegend(visible=False)
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=True)
     plots = [rrb.TimeSeriesView(origin=f"/plots/{q}", name=title, plot_legend=legend) for q, title in PANELS]
     if signals:
         plots.append(rrb.TimeSeriesView(origin="/signals", name="Controller signals (SI)", plot_legend=legend))
@@ -157,7 +157,8 @@ def _log_road(rec, model, p: HalfCarParams, root: str, y_off: float, ts: dict, i
     pts[:, :, 1] = y_off + _NEAR + 0.06
     # Past the ends of the trace the road holds its first and last value (np.interp clamps).
     pts[:, :, 2] = plate + np.interp(speed * t[idx][:, None] + (x - p.a)[None, :], s, z)
-    _strips(rec, f"{root}/road", pts, (20, 20, 20), 0.01, frames)
+    from .recording import ROAD_COLOUR   # seen on a light and a dark background
+    _strips(rec, f"{root}/road", pts, ROAD_COLOUR, 0.012, frames)
 
 
 def log_plots(rec, name: str, ts: dict, colour) -> None:

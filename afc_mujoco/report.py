@@ -8,9 +8,10 @@ import textwrap
 import numpy as np
 
 from .fileio import line_points, png_bytes, pyplot
+from .palette import mpl_colours
 from .report_half_car import is_half_car as _half_car
 
-__all__ = ["responses_figure", "force_tracking_figure", "PANELS"]
+__all__ = ["responses_figure", "force_tracking_figure", "PANELS", "QUIET", "quiet_runs", "rms"]
 
 #: (timeseries column, axis label) of the seed's four panels (Figs. 7, 11, 12...).
 PANELS = (
@@ -21,32 +22,60 @@ PANELS = (
 )
 
 
-def _symlog_threshold(result, col: str) -> float | None:
-    """Linear range [unit of ``col``] of a symlog axis when the quietest run's peak
-    is under a tenth of the loudest's (its line would lie flat on zero at linear
-    scale): that quietest peak rounded down to a decade (clean ticks), so it fills
-    the linear part; None otherwise."""
-    peaks = [float(np.max(np.abs(r.timeseries[col]))) for r in result.runs.values()]
-    peaks = [p for p in peaks if p > 0.0 and np.isfinite(p)]
-    if len(peaks) < 2 or min(peaks) > 0.1 * max(peaks):
-        return None
-    return float(10.0 ** np.floor(np.log10(min(peaks))))
+#: A run whose peak is under this share of a panel's largest is "quiet": it lies flat on zero at the
+#: panel's linear scale, so it is drawn again in the panel's zoom below.
+QUIET = 0.1
+
+
+def _peak(values) -> float:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.max(np.abs(v))) if v.size else 0.0
+
+
+def rms(values) -> float:
+    """Root mean square of ``values`` (NaN ignored) [their unit]."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.sqrt(np.mean(np.square(v)))) if v.size else float("nan")
+
+
+def quiet_runs(result, col: str) -> list[str]:
+    """The runs whose peak |``col``| is under :data:`QUIET` of the largest run's (none when fewer
+    than two runs or the largest is zero)."""
+    peaks = {n: _peak(r.timeseries[col]) for n, r in result.runs.items()}
+    top = max(peaks.values(), default=0.0)
+    if len(peaks) < 2 or top <= 0.0:
+        return []
+    return [n for n, p in peaks.items() if p < QUIET * top]
 
 
 def responses_figure(result, dpi: int = 110) -> bytes:
-    """PNG bytes: the road on top, then a 2x2 grid of the responses of every run.
-    A panel whose quietest run would lie flat on zero is drawn on a symlog axis.  A half car's
-    figure is :func:`afc_mujoco.report_half_car.responses_figure`."""
+    """PNG bytes: the road on top, then a 2x2 grid of the responses of every run, linear axes,
+    each run in its :mod:`afc_mujoco.palette` colour and its RMS in the panel's legend.  A panel
+    where some runs' peaks are under a tenth of the largest (the AFC runs beside passive) has a
+    zoom strip under it with only those runs, on a linear axis of their own: a symlog axis made
+    sines square and an inset would cover the loud curves.  A half car's figure is
+    :func:`afc_mujoco.report_half_car.responses_figure`."""
     if _half_car(result):
         from . import report_half_car
         return report_half_car.responses_figure(result, dpi)
     plt = pyplot()
 
     styles = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1))]
-    fig = plt.figure(figsize=(11, 9))
-    grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 2.0, 2.0])
-    road = fig.add_subplot(grid[0, :])
-    axes = [fig.add_subplot(grid[1 + k // 2, k % 2]) for k in range(4)]
+    colour = mpl_colours(result.runs)
+    fig = plt.figure(figsize=(15, 11))
+    # Columns 1 and 3 hold the legends of the panels left of them (each run's RMS).
+    grid = fig.add_gridspec(5, 4, height_ratios=[1.0, 2.0, 1.1, 2.0, 1.1], width_ratios=[1.0, 0.4, 1.0, 0.4],
+                            hspace=0.4, wspace=0.05)
+    road = fig.add_subplot(grid[0, :3])
+    axes, zooms = [], []
+    for k, (col, _) in enumerate(PANELS):
+        r, c = 1 + 2 * (k // 2), 2 * (k % 2)
+        quiet = quiet_runs(result, col)
+        ax = fig.add_subplot(grid[r, c] if quiet else grid[r:r + 2, c])
+        axes.append(ax)
+        zooms.append((fig.add_subplot(grid[r + 1, c]), quiet) if quiet else None)
     for ax in axes[1:]:
         ax.sharex(axes[0])
     drawn = []
@@ -59,26 +88,36 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     road.set_ylabel("Road z_r [m]")
     road.grid(True, alpha=0.3)
     road.set_xlabel("Time [s]", fontsize=9)
-    for ax, (col, label) in zip(axes, PANELS):
+    for ax, zoom, (col, label) in zip(axes, zooms, PANELS):
         for i, (name, run) in enumerate(result.runs.items()):
             ts = run.timeseries
-            ax.plot(*line_points(ts["t"], ts[col]), linestyle=styles[i % len(styles)], linewidth=1.2, label=name)
-        linthresh = _symlog_threshold(result, col)
-        if linthresh is not None:
-            ax.set_yscale("symlog", linthresh=linthresh, linscale=1.5)
-            label += " (symlog)"
+            kw = dict(linestyle=styles[i % len(styles)], linewidth=1.2, color=colour[name], gid=name)
+            ax.plot(*line_points(ts["t"], ts[col]), label=f"{name} {rms(ts[col]):.3g}", **kw)
+            if zoom is not None and name in zoom[1]:
+                zoom[0].plot(*line_points(ts["t"], ts[col]), **kw)
         ax.set_ylabel(label, fontsize=9)
         ax.grid(True, alpha=0.3)
-    for ax in axes[:2]:
+        unit = label[label.rfind("["):] if "[" in label else ""
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False,
+                  title=f"RMS {unit}", title_fontsize=7, alignment="left", handlelength=2.4, borderaxespad=0.0)
+        if zoom is not None:
+            z = zoom[0]
+            z.sharex(axes[0])
+            z.grid(True, alpha=0.3)
+            z.tick_params(labelsize=8)
+            z.set_ylabel(f"zoom {unit}", fontsize=8)
+            z.set_title(f"zoom: the runs whose peak is under {100 * QUIET:g} % of the largest", fontsize=7, loc="left",
+                        pad=2)
+            ax.tick_params(labelbottom=False)
+    bottoms = [z[0] if z is not None else ax for ax, z in zip(axes, zooms)]
+    for ax in bottoms[:2]:
         ax.tick_params(labelbottom=False)
-    for ax in axes[2:]:
+    for ax in bottoms[2:]:
         ax.set_xlabel("Time [s]")
-    handles, labels = axes[0].get_legend_handles_labels()
-    title = textwrap.fill(f"{result.scenario.name}: {result.scenario.description}", width=110,
+    title = textwrap.fill(f"{result.scenario.name}: {result.scenario.description}", width=130,
                           break_long_words=False, break_on_hyphens=False)
     fig.suptitle(title, fontsize=10)
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.subplots_adjust(left=0.06, right=0.995, top=0.92, bottom=0.06)
     return png_bytes(fig, dpi)
 
 
@@ -94,11 +133,15 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
         return None
     plt = pyplot()
 
+    colour = mpl_colours(result.runs)
     fig, axes = plt.subplots(len(runs), 1, figsize=(11, 2.4 * len(runs) + 0.6), sharex=True, squeeze=False)
     for ax, (name, run) in zip(axes[:, 0], runs):
         ts = run.timeseries
-        ax.plot(*line_points(ts["t"], ts["f_cmd"]), "-", linewidth=1.2, label="desired f_cmd")
-        ax.plot(*line_points(ts["t"], ts["f_act"]), ":", linewidth=1.4, label="actual f_act")
+        # The force broad in the run's colour (its colour in every figure), the command thin black
+        # dashed over it: a dotted force under the command line hid its colour.
+        ax.plot(*line_points(ts["t"], ts["f_act"]), "-", color=colour[name], linewidth=2.4, alpha=0.85,
+                label="actual f_act (run's colour)")
+        ax.plot(*line_points(ts["t"], ts["f_cmd"]), "--", color="0.1", linewidth=0.9, label="desired f_cmd")
         rel = run.metrics.get("force_track_rms_rel")
         title = name + (f"  (RMS error {100 * rel:.1f} % of RMS command)" if rel is not None else "")
         ax.set_title(title, fontsize=9)

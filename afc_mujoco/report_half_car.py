@@ -22,6 +22,7 @@ import numpy as np
 
 from .fileio import line_points, png_bytes, pyplot
 from .halfcar.contract import CORNERS, HalfCarParams, corner_name
+from .palette import mpl_colours
 
 __all__ = ["is_half_car", "corner_result", "corners_result", "responses_figure", "force_tracking_figure",
            "PANELS"]
@@ -89,7 +90,7 @@ def responses_figure(result, dpi: int = 110) -> bytes:
         ax.sharex(axes[0])
     first = next(iter(result.runs.values()))
     drawn = []
-    for corner, colour in zip(CORNERS, ("0.15", "tab:orange")):
+    for corner, colour in zip(CORNERS, ("0.15", "0.55")):   # greys: no run's colour
         for run in result.runs.values():
             z_r = run.timeseries[corner_name(corner, "z_r")]
             if any(np.array_equal(z_r, d) for d in drawn):   # runs on one road share one line
@@ -104,10 +105,11 @@ def responses_figure(result, dpi: int = 110) -> bytes:
     road.legend(loc="best", fontsize=8, frameon=False)
     road.grid(True, alpha=0.3)
     road.set_xlabel("Time [s]", fontsize=9)
+    run_colour = mpl_colours(result.runs)
     for ax, (col, label) in zip(axes, PANELS):
         for i, (name, run) in enumerate(result.runs.items()):
             ax.plot(*line_points(run.timeseries["t"], run.timeseries[col]), linestyle=_STYLES[i % len(_STYLES)],
-                    linewidth=1.2, label=name)
+                    linewidth=1.2, label=name, color=run_colour[name], gid=name)
         if col.endswith("tyre_force"):
             corner = col.split("_")[0]
             p = HalfCarParams(**first.rig)
@@ -140,14 +142,15 @@ def force_tracking_figure(result, dpi: int = 110) -> bytes | None:
     if not runs:
         return None
     plt = pyplot()
+    colour = mpl_colours(result.runs)
     fig, axes = plt.subplots(len(runs), 2, figsize=(12, 2.4 * len(runs) + 0.6), sharex=True, squeeze=False)
     for row, (name, run) in zip(axes, runs):
         ts = run.timeseries
         for ax, corner in zip(row, CORNERS):
-            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_cmd")]), "-", linewidth=1.2,
+            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_act")]), "-", color=colour[name],
+                    linewidth=2.4, alpha=0.85, label="actual f_act (run's colour)")
+            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_cmd")]), "--", color="0.1", linewidth=0.9,
                     label="desired f_cmd")
-            ax.plot(*line_points(ts["t"], ts[corner_name(corner, "f_act")]), ":", linewidth=1.4,
-                    label="actual f_act")
             rel = run.metrics.get(corner_name(corner, "force_track_rms_rel"))
             ax.set_title(f"{name}, {corner}" + (f"  (RMS error {100 * rel:.1f} % of RMS command)"
                                                   if rel is not None else ""), fontsize=9)

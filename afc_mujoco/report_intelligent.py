@@ -17,6 +17,7 @@ import re
 import numpy as np
 
 from .fileio import line_points, png_bytes, pyplot
+from .palette import mpl_colours
 from .report_half_car import is_half_car as _half_car
 
 __all__ = ["SIGNAL_GROUPS", "signal_groups", "signals_figure"]
@@ -84,6 +85,7 @@ def signals_figure(result, dpi: int = 110) -> bytes | None:
 
     plt = pyplot()
 
+    colour = mpl_colours(result.runs)
     nrow, ncol = len(order), len(runs)
     fig, axes = plt.subplots(nrow, ncol, figsize=(5.0 * ncol + 0.8, 1.9 * nrow + 0.8),
                              sharex=True, squeeze=False)
@@ -115,7 +117,12 @@ def signals_figure(result, dpi: int = 110) -> bytes | None:
             ax.set_ylabel(lab, fontsize=7)
             ax.tick_params(labelsize=7)
             ax.grid(True, alpha=0.3)
-        axes[0, j].set_title(f"{name} ({run.controller})", fontsize=9)
+        # The lines are signals, not runs: the run's colour (:mod:`afc_mujoco.palette`) is its title's and
+        # its panels' frames'.
+        axes[0, j].set_title(f"{name} ({run.controller})", fontsize=9, color=colour[name], fontweight="bold")
+        for i in range(nrow):
+            for sp in axes[i, j].spines.values():
+                sp.set_edgecolor(colour[name])
         last = max(i for i, lab in enumerate(order) if lab in present)
         axes[last, j].tick_params(labelbottom=True)
         axes[last, j].set_xlabel("Time [s]")

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.signal import welch
 
 from .fileio import line_points, png_bytes, pyplot
+from .palette import mpl_colours
 from .report_half_car import is_half_car as _half_car
 
 __all__ = ["psd", "rig_modes", "band_rms", "vibration_metrics", "psd_figure", "signal_figure",
@@ -115,12 +116,14 @@ def _parts(result) -> list[tuple[str | None, object]]:
 
 def _psd_axes(ax, result, column, rel_band, nperseg, f_max, corner) -> None:
     vib = vibration_metrics(result, column, rel_band, nperseg)
+    colour = mpl_colours(result.runs)
     for i, (name, run) in enumerate(result.runs.items()):
         f, G = psd(run.timeseries[column], _dt(run), nperseg)
         m = (f > 0) & (f <= f_max)
         row = vib["runs"][name]
         label = f"{name}  (" + ", ".join(f"{k} {row[f'vib_{k}']:.3g}" for k in vib["modes"]) + ")"
-        ax.semilogy(f[m], G[m], linestyle=_STYLES[i % len(_STYLES)], linewidth=1.2, label=label)
+        ax.semilogy(f[m], G[m], linestyle=_STYLES[i % len(_STYLES)], linewidth=1.2, label=label, color=colour[name],
+                    gid=name)
     for key, mode in vib["modes"].items():
         fn = mode["frequency_hz"]
         ax.axvspan((1 - rel_band) * fn, (1 + rel_band) * fn, color="0.85", zorder=0)
@@ -147,9 +150,10 @@ def signal_figure(result, column: str = "mass_estimate", label: str = "Estimated
     plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(10, 3.6))
+    colour = mpl_colours(result.runs)   # a half car's "<run> front" / "<run> rear" take the run's colour
     for i, (name, run) in enumerate(runs):
         ax.plot(*line_points(run.timeseries["t"], run.timeseries[column]), linestyle=_STYLES[i % len(_STYLES)],
-                label=name)
+                label=name, color=colour[name], gid=name)
     ax.set_xlabel("Time [s]")
     ax.set_ylabel(label)
     ax.grid(True, alpha=0.3)
