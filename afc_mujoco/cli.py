@@ -122,7 +122,7 @@ def _cmd_validate(args) -> int:
 def _cmd_tune_force(args) -> int:
     from .scenario import ScenarioError, load_scenario
     from .tuning import fragment, relay_experiment
-    from .staging import check_out_file
+    from .staging import check_out_file, write_file
     path = _resolve_scenario(args.scenario)
     sc = load_scenario(path, args.overrides)
     if not (0 < args.relay <= 1) or not (0 <= args.hysteresis < 1) or not 0 < args.duration <= 600:
@@ -134,22 +134,10 @@ def _cmd_tune_force(args) -> int:
     except ValueError as exc:
         raise ScenarioError([f"{path}: actuator: {exc}"]) from None
     text = fragment(res, sc.name)
-    _write_file(out, text)
+    write_file(out, text)
     print(text)
     print(f"wrote {out}")
     return 0
-
-
-def _write_file(out: Path, text: str) -> None:
-    """One output file (tune-force's fragment): its folder made, the file put in place whole,
-    never through a link; a failure is one :class:`~afc_mujoco.staging.OutputError` naming ``out``."""
-    from .fileio import atomic_write
-    from .staging import OutputError
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(out, text)
-    except OSError as exc:
-        raise OutputError(exc.errno, f"cannot write {out}: {exc.strerror or exc}") from None
 
 
 def _cmd_list(args) -> int:

@@ -48,7 +48,7 @@ from pathlib import Path
 from .errors import ScenarioError
 
 __all__ = ["OutputError", "check_out_dir", "check_out_file", "folder_command", "manifest_command", "StagedFolder",
-           "write_folder",
+           "write_folder", "write_file",
            "signals_held", "STAGING_MARK", "COMMANDS"]
 
 #: Infix of the staging and set-aside folders' names (``.<name>.staging-<pid>-<random>``).
@@ -110,6 +110,22 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists (as a link or anything else)."""
+    while not os.path.lexists(path):
+        path = path.parent
+    return path
+
+
+def _unwritable(folder: Path) -> str | None:
+    """Why nothing can be made in the existing ``folder``, or None."""
+    if os.statvfs(folder).f_flag & os.ST_RDONLY:
+        return f"{folder} is on a read-only file system"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"{folder} is not writable"
+    return None
+
+
 def check_out_dir(out: str | os.PathLike, command: str = "run") -> Path:
     """Refuse (:class:`~afc_mujoco.errors.ScenarioError`, one line) an output folder that
     cannot be made, written or replaced whole by ``command``; returns it as an absolute path."""
@@ -123,9 +139,7 @@ def check_out_dir(out: str | os.PathLike, command: str = "run") -> Path:
         raise _fail(Path(raw), "not a folder of its own (it would be replaced whole); give a new folder name")
     if out in Path(os.path.abspath(os.curdir)).parents:
         raise _fail(Path(raw), "contains the current folder; give a new folder name")
-    existing = out
-    while not os.path.lexists(existing):
-        existing = existing.parent
+    existing = _nearest_existing(out)
     limit = _name_max(existing if existing.is_dir() else existing.parent)
     for part in out.relative_to(existing).parts if existing != out else ():
         if len(os.fsencode(part)) > limit:
@@ -157,11 +171,9 @@ def check_out_dir(out: str | os.PathLike, command: str = "run") -> Path:
                 raise _fail(Path(raw), f"holds the output of `afc-mujoco {owner}` (its manifest.json says so); "
                                        f"`afc-mujoco {command}` would replace it whole: give a new or empty folder")
         existing = out.parent
-        st = os.stat(existing)
-    if os.statvfs(existing).f_flag & os.ST_RDONLY:
-        raise _fail(Path(raw), f"{existing} is on a read-only file system")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise _fail(Path(raw), f"{existing} is not writable")
+    problem = _unwritable(existing)
+    if problem:
+        raise _fail(Path(raw), problem)
     return out
 
 
@@ -176,19 +188,16 @@ def check_out_file(out: str | os.PathLike, flag: str = "--out") -> Path:
     path = Path(os.path.abspath(raw))
     if raw.endswith(os.sep) or os.path.isdir(path):
         raise fail("is a folder; give the file to write")
-    existing = path.parent
-    while not os.path.lexists(existing):
-        existing = existing.parent
+    existing = _nearest_existing(path.parent)
     if not os.path.isdir(existing):
         raise fail(f"{existing} is a file, not a folder")
     limit = _name_max(existing)
     for part in (*path.parent.relative_to(existing).parts, path.name):
         if len(os.fsencode(part)) + (_NAME_ROOM if part == path.name else 0) > limit:
             raise fail(f"name {part[:40]!r}... is too long for this file system")
-    if os.statvfs(existing).f_flag & os.ST_RDONLY:
-        raise fail(f"{existing} is on a read-only file system")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise fail(f"{existing} is not writable")
+    problem = _unwritable(existing)
+    if problem:
+        raise fail(problem)
     return path
 
 
@@ -375,6 +384,20 @@ class StagedFolder:
                         os.unlink(folder)
                     else:
                         shutil.rmtree(folder, ignore_errors=True)
+
+
+def write_file(out: str | os.PathLike, data: bytes | str) -> Path:
+    """Write a command's single output file (checked first by :func:`check_out_file`): its folder
+    made, the file put in place whole and never through a link (:func:`afc_mujoco.fileio.atomic_write`);
+    a failure is one :class:`OutputError` naming ``out``."""
+    from .fileio import atomic_write
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, data)
+    except OSError as exc:
+        raise OutputError(exc.errno, f"cannot write {out}: {exc.strerror or exc}") from None
+    return out
 
 
 def write_folder(out: str | os.PathLike, files: dict[str, bytes | str], command: str) -> list[Path]:

@@ -170,12 +170,8 @@ def train(scenario: str | Path, out: str | Path, *, run: str | None = None, over
         "fl": sc.controllers[index].model_dump(exclude={"kind", "name"}),
         "inputs": ["body_disp [m]", "e = -susp_defl [m]"], "output": "mass_estimate [kg]",
     }
-    from .staging import OutputError
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        net.save(out, meta)
-    except OSError as exc:
-        raise OutputError(exc.errno, f"cannot write {out}: {exc.strerror or exc}") from None
+    from .staging import write_file
+    write_file(out, net.to_json(meta))
     return net, meta
 
 
