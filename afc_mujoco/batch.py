@@ -243,7 +243,8 @@ def threads() -> int:
     from .envvars import batch_threads
     try:
         env = batch_threads()
-    except ValueError:             # the command line refuses it before this; the library takes the default
+    except ValueError as exc:      # the command line refuses it before this; the library warns, takes the default
+        warnings.warn(f"{exc}; the default is used", RuntimeWarning, stacklevel=2)
         env = None
     if env is not None:
         return env

@@ -19,6 +19,7 @@ import functools
 
 from . import actuation, assets
 from .controllers import CONTROLLERS, ControlContext, make_controller
+from .messages import one_line
 from .controllers.force_loop import ForceLoop
 from .rig import RigParams, compile_rig
 
@@ -116,7 +117,7 @@ def check_controllers(sc) -> list[str]:
         except (Exception, SystemExit) as exc:  # a user controller's own __init__: its error in one line
             if CONTROLLERS[cfg.kind].__module__.startswith("afc_mujoco."):
                 raise
-            detail = " ".join(str(exc).split()) if not isinstance(exc, SystemExit) else f"sys.exit({exc.code!r})"
+            detail = one_line(exc) if not isinstance(exc, SystemExit) else f"sys.exit({exc.code!r})"
             errors.append(f"controllers.{i} ({cfg.name or cfg.kind}): building it raised {type(exc).__name__}"
                           + (f": {detail}" if detail else ""))
     return errors

@@ -241,7 +241,8 @@ class RigEnvironment(control.Environment):
     def step(self, action):
         if self._reset_next_step:
             return self.reset()
-        a = action_value(action, "RigEnvironment.step", shapes=((), (1,)), expected=self._expected_action)
+        a = action if type(action) is float else action_value(action, "RigEnvironment.step", shapes=((), (1,)),
+                                                                expected=self._expected_action)
         b = self._bound
         a = b if a > b else (-b if a < -b else a)   # NaN passes: MuJoCo flags it, the step diverges
         if self._through_loop:

@@ -245,7 +245,10 @@ class _RigGymEnv(gymnasium.Env):
             a = action_value(action, f"{type(self).__name__}.step", shapes=(shape,), finite=True,
                              expected=self._expected_action)
             return np.array([min(1.0, max(-1.0, a))])
-        arr = np.asarray(action) if not isinstance(action, (str, bytes)) else None
+        try:
+            arr = np.asarray(action) if not isinstance(action, (str, bytes)) else None
+        except (ValueError, TypeError):   # a ragged sequence
+            arr = None
         if arr is None or arr.dtype.kind not in "iuf" or arr.shape != shape or not np.all(np.isfinite(arr)):
             got = (f"a {type(action).__name__}" if arr is None or arr.dtype.kind not in "iuf"
                    else f"shape {arr.shape}" if arr.shape != shape else f"{arr.tolist()!r}")
@@ -316,7 +319,7 @@ class QuarterCarEnv(_RigGymEnv):
 
     def step(self, action):
         a = float(self._action(action)[0])
-        ts = self._env.step([a * self.force_bound])
+        ts = self._env.step(a * self.force_bound)      # a float: checked here, not again
         ended = self._env.ended_by
         info = {"t": float(ts.observation["t"])}
         if ended:

@@ -8,7 +8,8 @@ and ``manifest.json``; the complete runs are written as usual.
 Files in the output folder (default ``runs/<scenario name>/``):
 
 ``metrics.json``      per run: controller kind and metrics; the unit of every
-                      metric (``units``); reductions against passive / pid
+                      metric (``units``); changes against passive / pid
+                      (``changes``: %, negative = better)
 ``timeseries.csv``    long format: a ``run`` column, then t, z_r, z_s, z_u,
                       body_acc, susp_defl, tyre_defl, tyre_force, f_act, f_cmd
                       and any controller signals (``.parquet`` as an option);

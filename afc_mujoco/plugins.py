@@ -31,6 +31,7 @@ from typing import Annotated, Literal, Optional, Union
 from pydantic import Field, create_model
 
 from .controllers import CONTROLLERS
+from .messages import one_line
 
 __all__ = ["ENTRY_POINT_GROUP", "CONTROLLER_MODELS", "controller_union", "load_entry_points",
            "import_plugins", "sync", "prepare", "PluginError"]
@@ -123,7 +124,7 @@ def _import_failure(exc: BaseException) -> str:
     """What went wrong importing a plugin, in one line."""
     if isinstance(exc, SystemExit):
         return f"the module called sys.exit({exc.code!r}) on import"
-    msg = " ".join(str(exc).split())
+    msg = one_line(exc)
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
 
 

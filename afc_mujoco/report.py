@@ -92,9 +92,10 @@ def responses_figure(result, dpi: int = 110) -> bytes:
         for i, (name, run) in enumerate(result.runs.items()):
             ts = run.timeseries
             kw = dict(linestyle=styles[i % len(styles)], linewidth=1.2, color=colour[name], gid=name)
-            ax.plot(*line_points(ts["t"], ts[col]), label=f"{name} {rms(ts[col]):.3g}", **kw)
+            points = line_points(ts["t"], ts[col])
+            ax.plot(*points, label=f"{name} {rms(ts[col]):.3g}", **kw)
             if zoom is not None and name in zoom[1]:
-                zoom[0].plot(*line_points(ts["t"], ts[col]), **kw)
+                zoom[0].plot(*points, **kw)
         ax.set_ylabel(label, fontsize=9)
         ax.grid(True, alpha=0.3)
         unit = label[label.rfind("["):] if "[" in label else ""

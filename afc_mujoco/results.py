@@ -83,9 +83,6 @@ def _json_kind(doc) -> str:
     return {list: "array", str: "string", bool: "boolean", type(None): "null"}.get(type(doc), "number")
 
 
-#: The commands that write a manifest.json, by the key only that command's manifest has (for a
-#: manifest written before manifests named their ``command``; the order of
-#: :func:`afc_mujoco.staging.folder_command`).
 #: The reader of another command's folder, named in load_run's refusal.
 _READER = {"response": " (read it with afc_mujoco.results.load_response)",
            "sweep": " (read it with afc_mujoco.results.load_study)",
@@ -384,13 +381,13 @@ def load_run(folder) -> "Result":
             table = folder / ("timeseries.parquet" if (folder / "timeseries.parquet").is_file() else "timeseries.csv")
             raise RunFolderError(f"{table}: run {name!r} has {len(series[name]['t'])} rows, its scenario "
                                  f"({sc.duration:g} s) gives {rows}: the timeseries is truncated")
-        model = Deferred(_compiler(sc, configs[name]))
         rig = _recorded_rig(manifest, name, half)
-        if rig is None:   # a manifest that does not record the compiled values: compile when asked
-            rig = Deferred(_rig_of(model, half))
-        runs[name] = RunResult(name=name, controller=entry["controller"], timeseries=series[name],
-                               metrics=entry["metrics"], rig=rig,
-                               wall_time=float(walls.get(name, {}).get("wall_time_s", 0.0)), model=model)
+        runs[name] = run = RunResult(name=name, controller=entry["controller"], timeseries=series[name],
+                                     metrics=entry["metrics"], rig=rig,
+                                     wall_time=float(walls.get(name, {}).get("wall_time_s", 0.0)),
+                                     model=Deferred(_compiler(sc, configs[name])))
+        if rig is None:   # a manifest that does not record the compiled values: read off the run's model
+            run.rig = Deferred(_rig_of(run, half))
     result = Result(scenario=sc, runs=runs, wall_time=float(manifest.get("wall_time_s", 0.0)), failed=failed)
     result.comparison = _comparison(folder, sc, runs)
     return result
@@ -407,10 +404,10 @@ def _compiler(sc, cfg):
     return compile_model
 
 
-def _rig_of(deferred_model, half: bool):
-    """The rig values of a deferred model (compiled again: the run's ``.model`` is another)."""
+def _rig_of(run, half: bool):
+    """The rig values of ``run``'s model (compiled on the first access of either, once)."""
     def rig():
-        model = deferred_model.factory()
+        model = run.model
         if half:
             from .halfcar.model import params_from_model
             return params_from_model(model).as_dict()

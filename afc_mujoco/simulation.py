@@ -35,6 +35,7 @@ from . import metrics as _metrics
 from .build import run_parts
 from .controllers import CONTROLLERS
 from .faults import FaultSchedule
+from .messages import one_line
 from .rig import Diverged, RigPhysics
 from .rig.contract import TRACE_COLUMNS
 from .scenario import Scenario, make_scenario_road
@@ -93,7 +94,7 @@ def controller_failure(sc, run: str, kind: str, step: int, dt: float, exc: BaseE
         tb = exc.__traceback__
         callee = tb.tb_next.tb_frame.f_code.co_name if tb is not None and tb.tb_next is not None else None
         method = f"{callee}() " if callee in ("signals", "reset") else ""
-        msg = " ".join(str(exc).split())
+        msg = one_line(exc)
         if callee is None:  # raised by the loop's own statement: the signals' assignment
             what = f"signals() returned a value that does not fit its signal_names ({msg[:200]})"
         elif isinstance(exc, SystemExit):

@@ -480,3 +480,12 @@ def test_a_bad_user_controller_in_a_frequency_response_exits_3(tmp_path, capsys,
     assert len(lines) == 1 and lines[0].startswith("error: scenario 'uc', run 'bad': at t = 0.1000 s (step 100) "
                                                    f"the controller {kind!r} {what}"), err
     assert not out.exists()
+
+
+def test_a_failing_signals_on_the_half_car_ends_its_run_as_diverged(tmp_path):
+    path, kind = _plugin(tmp_path, "signals")
+    text = path.read_text().replace("[sim]", '[rig]\nkind = "half_car"\nparam_set = "du_zhang"\nspeed = 10.0\n[sim]')
+    path.write_text(text)
+    result = simulate(load_scenario(path), keep_going=True)
+    assert list(result.runs) == ["passive"]
+    assert "signals() raised RuntimeError: no signal; the run ends there" in result.failed["bad"]["error"]

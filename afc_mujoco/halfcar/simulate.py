@@ -171,7 +171,7 @@ def simulate_half_car_run(sc, index: int = 0):
     sig = np.zeros((n + 1, len(sig_names)))
     # A controller (a user's) that raises or returns no real number ends its run as diverged, as in
     # simulate_run: its calls in a try of their own (free until it raises), its outputs type-tested.
-    from ..simulation import USER_ERRORS, controller_failure, controller_force
+    from ..simulation import USER_ERRORS, ControllerOutputError, controller_failure, controller_force
     try:
         controller.reset()
     except USER_ERRORS as exc:
@@ -184,7 +184,12 @@ def simulate_half_car_run(sc, index: int = 0):
         try:
             for k in range(n):
                 try:
-                    u_f, u_r = controller(obs_f, obs_r)
+                    out = controller(obs_f, obs_r)
+                    try:
+                        u_f, u_r = out
+                    except (TypeError, ValueError):
+                        raise ControllerOutputError(f"returned {type(out).__name__} {out!r:.60}, not the two strut "
+                                                    "forces (front, rear) [N]") from None
                     if not isinstance(u_f, float):
                         u_f = controller_force(u_f)
                     if not isinstance(u_r, float):
@@ -194,11 +199,17 @@ def simulate_half_car_run(sc, index: int = 0):
                 f_front[k] = u_f
                 f_rear[k] = u_r
                 if sig_names:
-                    s = tuple(controller.signals())
+                    try:
+                        s = tuple(controller.signals())
+                    except USER_ERRORS as exc:
+                        raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                     if loops is not None:
                         u_f, u_r = loops[0](u_f, obs_f), loops[1](u_r, obs_r)
                         s += (u_f, u_r)
-                    sig[k] = s
+                    try:
+                        sig[k] = s
+                    except USER_ERRORS as exc:   # signals() gave no tuple of len(signal_names) numbers
+                        raise controller_failure(sc, name, ctrl_cfg.kind, k, sc.sim.control_timestep, exc) from exc
                 obs_f, obs_r = step(u_f, u_r)
         except Diverged as exc:
             row = task.last_row()

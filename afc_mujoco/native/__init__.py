@@ -86,13 +86,15 @@ _DAMAGED = (pickle.UnpicklingError, EOFError)
 
 
 def cache_files() -> list[Path]:
-    """numba's cache files of this package's kernels (beside the sources, or under
-    ``NUMBA_CACHE_DIR`` in the folders numba names after the source folders)."""
-    pkg = Path(__file__).resolve().parent.parent
-    folders = [pkg / "native" / "__pycache__", pkg / "vectorised" / "__pycache__"]
+    """numba's cache files of this package's kernels: beside the sources, or under
+    ``NUMBA_CACHE_DIR`` in the folder numba names after each source folder (``<name>_<sha1 of its
+    absolute path>``, numba.core.caching's ``get_suitable_cache_subpath``: no other package's)."""
+    import hashlib
+    sources = [Path(os.path.abspath(Path(__file__).parent.parent / name)) for name in ("native", "vectorised")]
+    folders = [src / "__pycache__" for src in sources]
     root = os.environ.get("NUMBA_CACHE_DIR")
-    if root and os.path.isdir(root):
-        folders += [p for p in Path(root).iterdir() if p.name.startswith(("native_", "vectorised_"))]
+    if root:
+        folders += [Path(root) / f"{src.name}_{hashlib.sha1(str(src).encode()).hexdigest()}" for src in sources]
     return sorted(f for d in folders if d.is_dir() for f in d.iterdir() if f.suffix in (".nbi", ".nbc"))
 
 

@@ -175,7 +175,9 @@ def run_optimise(st: LoadedStudy, executor: "cf.Executor | str | int | None" = "
     :func:`~afc_mujoco.studies.executors.make_executor`, or (as before) a number of workers N
     (``process:N``; 1 = serial).  The results are identical whatever it is."""
     if isinstance(executor, int) and not isinstance(executor, bool):
-        executor = "serial" if executor <= 1 else f"process:{executor}"
+        if executor < 1:
+            raise ValueError(f"run_optimise: the number of workers must be >= 1, got {executor}")
+        executor = "serial" if executor == 1 else f"process:{executor}"
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
