@@ -58,7 +58,8 @@ def test_the_optimiser_sees_only_training_roads(ci_run):
     train = {r.name: r.road for r in lg.spec.train}
     test = {r.name: r.road for r in lg.spec.test}
     tuning = [t for t in tasks if t.phase in ("reference", "tuning")]
-    assert len([t for t in tuning if t.phase == "tuning"]) == (len(lg.spec.schemes) - 1) * lg.spec.tuning.budget
+    assert len([t for t in tuning if t.phase == "tuning"]) == \
+        (len(lg.spec.schemes) - 1) * lg.spec.tuning.budget * lg.spec.tuning.seeds
     for t in tuning:
         assert t.road in train and t.raw["road"] == train[t.road]
         assert t.raw["road"] not in test.values()
@@ -66,10 +67,13 @@ def test_the_optimiser_sees_only_training_roads(ci_run):
     assert {t.road for t in tasks if t.phase == "test"} == set(test)
 
 
-def test_every_tuned_scheme_gets_the_same_budget(ci_run):
+def test_every_tuned_scheme_gets_the_same_budget_under_every_seed(ci_run):
     lg, res, _ = ci_run
+    assert lg.spec.tuning.seeds == 2 and res.seeds == [lg.spec.seed, lg.spec.seed + 1]
     for s in lg.spec.schemes:
-        assert len(res.tuning[s.name].evaluations) == (lg.spec.tuning.budget if s.tune else 0)
+        assert [t.seed for t in res.tuning[s.name]] == res.seeds
+        for tu in res.tuning[s.name]:
+            assert len(tu.evaluations) == (lg.spec.tuning.budget if s.tune else 0)
 
 
 def test_a_crippled_scheme_ranks_last(ci_run):
@@ -79,19 +83,22 @@ def test_a_crippled_scheme_ranks_last(ci_run):
     assert "passive" not in ranked
     worst = max(ranked, key=lambda n: table[n]["rank"])
     assert worst == "pid_crippled" or not table["pid_crippled"]["feasible"]
-    assert table["pid_crippled"]["score_mean"] > 0.99        # no better than passive
+    assert table["pid_crippled"]["score"] > 0.99        # no better than passive
 
 
 def test_the_chosen_gains_reproduce_and_the_tuned_files_run(ci_run, tmp_path):
     lg, res, _ = ci_run
-    for name, tu in res.tuning.items():
-        if tu.best is not None:
-            assert res.train_check[name]["objective"] == tu.evaluations[tu.best]["objective"]
+    for name, tus in res.tuning.items():
+        for tu in tus:
+            if tu.best is not None:
+                assert res.train_check[(name, tu.seed)]["objective"] == tu.evaluations[tu.best]["objective"]
     write_league_outputs(res, tmp_path)
     doc = (tmp_path / "report.md").read_text()
     assert "## League" in doc and "The claim beside the measurement" in doc
     sc = load_scenario(tmp_path / "tuned" / "pid.toml")
-    assert sc.controllers[1].kp == res.tuning["pid"].gains["kp"]
+    median = {st["scheme"]: st for st in standings(res, league_rows(res))}["pid"]["median_seed"]
+    assert sc.controllers[1].kp == res.tuning["pid"][res.seeds.index(median)].gains["kp"]
+    assert f"seed {median}: the median of 2 seed(s)" in (tmp_path / "tuned" / "pid.toml").read_text()
 
 
 @pytest.mark.slow
@@ -101,7 +108,9 @@ def test_the_ci_suite_runs_end_to_end_from_the_command_line(tmp_path, capsys):
     assert {"league.csv", "league.png", "report.md", "manifest.json", "tuned/pid.toml"} <= set(files)
     lg = load_league(CI)
     rows = files["league.csv"].decode().splitlines()
-    assert len(rows) == 1 + len(lg.spec.schemes) * len(lg.spec.test) * (1 + len(lg.spec.plants))
+    assert len(rows) == 1 + len(lg.spec.schemes) * len(lg.spec.test) * (1 + len(lg.spec.plants)) * lg.spec.tuning.seeds
+    assert rows[0].split(",")[:7] == ["scheme", "controller", "afc", "tuned", "design", "seed", "feasible"]
+    assert "convergence.png" in files
     assert not list(tmp_path.rglob("*.tmp"))
 
 
@@ -140,6 +149,10 @@ BAD = [
      "must not overlap"),
     (["--set", "limits.no_such_metric=1"], "no_such_metric"),
     (["--executor", "threads:2"], "--executor"),
+    (["--set", "tuning.seeds=0"], "tuning.seeds"),
+    (["--set", "tuning.seeds=1.5"], "tuning.seeds"),
+    (["--set", "schemes.2.tune.0.low=1e6"], "schemes.2.tune.0"),
+    (["--set", "schemes.2.model_design=true"], "model_design"),
 ]
 
 

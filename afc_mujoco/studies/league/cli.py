@@ -34,16 +34,17 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
 def unmeetable(res: LeagueResult) -> str | None:
     """A line naming the limits when no scheme but passive meets them on the training roads, else None."""
     spec = res.league.spec
-    active = [s.name for s in spec.schemes if s.kind != "passive"]
+    active = [s.name for s in res.schemes if s.kind != "passive"]
     if not active or any(res.feasible(n) for n in active):
         return None
     parts = []
     for k, lim in spec.limits.items():
-        excess = {n: res.train_check[n]["constraints"].get(k, float("inf")) for n in active}
+        excess = {n: min(res.train_check[(n, seed)]["constraints"].get(k, float("inf")) for seed in res.seeds)
+                  for n in active}
         best = min(excess, key=excess.get)
         if excess[best] > 0:
             parts.append(f"{k} <= {lim:g} (closest: {best}, {100 * excess[best]:.3g} % over)")
-    failed = [n for n in active if not res.train_check[n]["ok"]]
+    failed = [n for n in active if not any(res.train_check[(n, seed)]["ok"] for seed in res.seeds)]
     why = ", ".join(parts) if parts else f"every run failed ({', '.join(failed)})"
     return f"{res.league.source}: limits: no scheme meets them on the training roads: {why}"
 
@@ -57,7 +58,8 @@ def cli_main(args) -> int:
     log = progress_log(args)
     with study_executor(executor_spec(args)) as ex:
         announce(ex, log)
-        log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each on "
+        log(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, {lg.spec.tuning.budget} evaluations each "
+            f"× {lg.spec.tuning.seeds} seed(s) on "
             f"{len(lg.spec.train)} training roads")
         res = run_league(lg, ex, log)
     line = unmeetable(res)
@@ -66,9 +68,9 @@ def cli_main(args) -> int:
     command = "afc-mujoco league " + " ".join([shlex.quote(str(args.study))]
                                                + [f"--set {shlex.quote(o)}" for o in args.overrides])
     files = write_league_outputs(res, out, command)
-    ranked = [n for n in (s.name for s in lg.spec.schemes) if res.feasible(n)]
-    print(f"{len(lg.spec.schemes)} schemes ({len(lg.spec.schemes) - len(ranked)} infeasible), "
-          f"{sum(len(t.evaluations) for t in res.tuning.values())} tuning evaluations, "
+    ranked = [n for n in (s.name for s in res.schemes) if res.feasible(n)]
+    print(f"{len(res.schemes)} schemes ({len(res.schemes) - len(ranked)} infeasible), {len(res.seeds)} seed(s), "
+          f"{sum(len(t.evaluations) for ts in res.tuning.values() for t in ts)} tuning evaluations, "
           f"{len(res.test)} test runs in {res.wall_time:.1f} s ({res.executor})")
     print(f"wrote {len(files)} files to {out}/ (league table: {out / 'report.md'})")
     return 0

@@ -25,7 +25,7 @@ from ...tomlio import toml_value
 from ..common import MAX_EVALUATIONS, MAX_POPULATION, MAX_TUNED, check_size, count, read_study, unique_keys
 
 __all__ = ["LIMIT_METRICS", "SCORE_METRICS", "Gain", "Scheme", "RoadCase", "Plant", "Tuning", "Claim",
-           "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL", "DrivenRoad", "driven_road", "same_road"]
+           "LeagueSuite", "League", "load_league", "is_afc", "NOMINAL", "MODEL_KINDS", "MODEL_SUFFIX", "MAX_SEEDS", "DrivenRoad", "driven_road", "same_road"]
 
 #: What a limit may bound: every metric but lift-off time, and the peak force command
 #: |f_cmd| [N] (the controller's demand, before the strut; "command within range").
@@ -34,6 +34,8 @@ LIMIT_METRICS = tuple(k for k in METRIC_KEYS if k != "lift_off_time") + ("f_cmd_
 SCORE_METRICS = ("body_disp_rms", "body_disp_peak", "body_acc_rms", "body_acc_peak", "body_acc_wk_rms",
                  "susp_defl_rms", "susp_defl_peak", "tyre_defl_rms", "tyre_defl_peak", "dynamic_tyre_load_ratio")
 NAME = r"^[A-Za-z0-9_.-]+$"
+#: The name of a ``model_design`` scheme's model-only design: ``<name>_model``.
+MODEL_SUFFIX = "_model"
 #: The plant as designed (no change); always evaluated, first.
 NOMINAL = "nominal"
 # Sizes (see afc_mujoco.studies.common for MAX_POPULATION, MAX_EVALUATIONS per tuned scheme
@@ -46,6 +48,11 @@ MAX_SCHEMES = 100
 #: Most simulations of one league (tuning, reference, checks and test runs) [~2500]: each
 #: one's metrics are kept for league.csv and the report.
 MAX_SIMULATIONS = 1_000_000
+#: Most optimiser seeds per scheme [3]: each repeats the scheme's whole tuning.
+MAX_SEEDS = 100
+#: Controller kinds that have a linear design the league can optimise on the linear model
+#: (``model_design``; :mod:`afc_mujoco.model_design`).
+MODEL_KINDS = ("lqr", "hinf")
 
 
 def is_afc(kind: str) -> bool:
@@ -81,7 +88,19 @@ class Scheme(Strict):
     controller: dict = Field(..., description="the [[controllers]] table of the scheme (kind and fixed keys)")
     tune: list[Gain] = Field(default_factory=list, max_length=MAX_TUNED,
                              description="tuned keys; none: run as given (a reference)")
+    model_design: bool = Field(False, description="lqr, hinf: first optimise the tuned keys on the linear model "
+                                                  "(no rig run); every seed's tuning starts from that design, "
+                                                  "and the league also reports it untuned as <name>_model")
     note: str = ""
+
+    @model_validator(mode="after")
+    def _model(self):
+        if self.model_design and self.kind not in MODEL_KINDS:
+            raise ValueError(f"model_design: only the model-based kinds {', '.join(MODEL_KINDS)} have a linear "
+                             f"design to optimise, not {self.kind!r}")
+        if self.model_design and not self.tune:
+            raise ValueError("model_design: needs tune keys (the keys the model design optimises)")
+        return self
 
     @field_validator("controller")
     @classmethod
@@ -132,10 +151,13 @@ class Tuning(Strict):
     objective: dict[str, PositiveFloat] = Field({"body_acc_rms": 1.0, "body_disp_rms": 1.0},
                                                 description="metric -> weight of its ratio to passive")
     penalty: PositiveFloat = Field(100.0, description="objective of a failed evaluation")
+    seeds: int = Field(1, ge=1, description="optimiser seeds: every tuned scheme is tuned once per seed "
+                                            "(the suite's seed, seed + 1, ...), each with the whole budget")
 
     @model_validator(mode="after")
     def _bounded(self):
         check_size("population × (generations + 1)", self.budget, MAX_EVALUATIONS, "evaluations per scheme")
+        check_size("seeds", self.seeds, MAX_SEEDS, "optimiser seeds")
         check_size("population", self.population, MAX_POPULATION, "individuals per generation")
         return self
 
@@ -167,7 +189,8 @@ class Claim(Strict):
 class LeagueSuite(Strict):
     name: str = Field(..., pattern=NAME, description="also the default output folder runs/<name>/")
     description: str = ""
-    seed: int = Field(0, ge=0, description="seed of the optimiser (the same for every scheme)")
+    seed: int = Field(0, ge=0, description="first seed of the optimiser (the same for every scheme; "
+                                           "tuning.seeds counts up from it)")
     base: dict = Field(default_factory=dict, description="scenario keys shared by every case (sim, rig, actuator...)")
     tuning: Tuning = Tuning()
     limits: dict[str, PositiveFloat] = Field(default_factory=dict, description="metric -> upper bound")
@@ -196,6 +219,11 @@ class LeagueSuite(Strict):
 
     @model_validator(mode="after")
     def _names(self):
+        derived = [f"{s.name}{MODEL_SUFFIX}" for s in self.schemes if s.model_design]
+        clash = sorted(set(derived) & {s.name for s in self.schemes})
+        if clash:
+            raise ValueError(f"schemes: {clash} is the name of a model_design scheme's model-only design; "
+                             "pick another name")
         for what, items in (("schemes", self.schemes), ("plants", self.plants),
                             ("train/test roads", self.train + self.test)):
             names = [x.name for x in items]
@@ -209,19 +237,22 @@ class LeagueSuite(Strict):
         n = self.simulations
         if n > MAX_SIMULATIONS:
             tuned = sum(1 for s in self.schemes if s.tune)
-            raise ValueError(f"{tuned} tuned schemes × {self.tuning.budget} evaluations × {len(self.train)} "
-                             f"training roads + {len(self.schemes)} schemes × {len(self.test)} test roads × "
-                             f"{len(self.plants) + 1} plants = {count(n)} simulations; "
-                             f"at most {count(MAX_SIMULATIONS)}")
+            raise ValueError(f"{tuned} tuned schemes × {self.tuning.seeds} seeds × {self.tuning.budget} "
+                             f"evaluations × {len(self.train)} training roads + every design × "
+                             f"{len(self.test)} test roads × {len(self.plants) + 1} plants = {count(n)} "
+                             f"simulations; at most {count(MAX_SIMULATIONS)}")
         return self
 
     @property
     def simulations(self) -> int:
-        """Simulations of the whole league: tuning, the passive reference and each scheme's check on
-        the training roads, and every scheme on every test road under every plant."""
+        """Most simulations of the whole league: tuning (every seed), the passive reference and each
+        scheme's check on the training roads, and every scheme on every test road under every plant,
+        per seed for a tuned scheme (the league runs a case that repeats once)."""
         tuned = sum(1 for s in self.schemes if s.tune)
-        return (tuned * self.tuning.budget * len(self.train) + (1 + len(self.schemes)) * len(self.train)
-                + len(self.schemes) * len(self.test) * (len(self.plants) + 1))
+        schemes = len(self.schemes) + sum(1 for s in self.schemes if s.model_design)
+        designs = schemes - tuned + tuned * self.tuning.seeds
+        return (tuned * self.tuning.seeds * self.tuning.budget * len(self.train) + len(self.train)
+                + designs * (len(self.train) + len(self.test) * (len(self.plants) + 1)))
 
 
 @dataclass
@@ -233,6 +264,11 @@ class League:
     base_dir: str
     sha256: str
     plant_overrides: dict[str, list[str]] = field(default_factory=dict)   # nominal first
+
+    @property
+    def seeds(self) -> list[int]:
+        """The optimiser seeds: the suite's seed, seed + 1, ... (``tuning.seeds`` of them)."""
+        return [self.spec.seed + k for k in range(self.spec.tuning.seeds)]
 
     @property
     def passive(self) -> Scheme:

@@ -3,6 +3,7 @@ generation), then every tuned scheme on every test road under every plant (one m
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import threading
@@ -21,7 +22,7 @@ from ...metrics import METRIC_KEYS
 PITCH_METRICS = ("pitch_rms", "pitch_acc_rms", "pitch_acc_we_rms")
 from ..common import one_line
 from ..executors import study_executor
-from .config import NOMINAL, League, RoadCase, Scheme
+from .config import MODEL_SUFFIX, NOMINAL, League, RoadCase, Scheme
 
 __all__ = ["single_thread_blas", "CaseTask", "evaluate_case", "evaluate_cases", "score", "violations", "SchemeTuning", "LeagueResult", "run_league"]
 
@@ -133,11 +134,13 @@ def violations(per_road: list[dict], limits: dict[str, float]) -> dict[str, floa
 
 @dataclass
 class SchemeTuning:
-    """One scheme's tuning: every evaluation, and the point chosen."""
+    """One scheme's tuning with one optimiser seed: every evaluation, and the point chosen."""
 
     scheme: Scheme
+    seed: int = 0
     evaluations: list[dict] = field(default_factory=list)   # {"x", "gains", "objective", "violation", "ok", ...}
     best: int | None = None                                   # index into evaluations (None: not tuned)
+    start: list[float] | None = None                          # a point put into the first generation (model design)
 
     @property
     def tuned(self) -> bool:
@@ -151,23 +154,45 @@ class SchemeTuning:
     def gains(self) -> dict[str, float]:
         return {} if self.best is None else self.evaluations[self.best]["gains"]
 
+    def best_so_far(self) -> list[float]:
+        """After each evaluation, the training objective of the point :func:`_choose` would pick
+        from the evaluations so far (nan while none is feasible)."""
+        out, best = [], math.nan
+        for e in self.evaluations:
+            if e["ok"] and e["violation"] <= 0.0 and not (e["objective"] >= best):
+                best = e["objective"]
+            out.append(best)
+        return out
+
 
 @dataclass
 class LeagueResult:
     league: League
-    reference: dict[str, dict]                 # passive metrics per training road
-    tuning: dict[str, SchemeTuning]            # per scheme, in suite order
-    test: dict[tuple[str, str, str], dict]     # (scheme, road, plant) -> evaluate_case result
-    train_check: dict[str, dict]               # per scheme: chosen gains on the training roads (objective, violations)
-    tuning_roads: list[dict]                   # every distinct road table the tuning simulated
+    reference: dict[str, dict]                       # passive metrics per training road
+    tuning: dict[str, list[SchemeTuning]]            # per scheme (suite order, model designs after theirs), per seed
+    test: dict[tuple[str, str, str, int], dict]      # (scheme, road, plant, seed) -> evaluate_case result
+    train_check: dict[tuple[str, int], dict]         # (scheme, seed): chosen gains on the training roads
+    tuning_roads: list[dict]                         # every distinct road table the tuning simulated
     executor: str
     wall_time: float
     times: dict[str, float] = field(default_factory=dict)
+    schemes: list[Scheme] = field(default_factory=list)          # what was run: the suite's and the model designs
+    model_designs: dict[str, object] = field(default_factory=dict)   # scheme -> afc_mujoco.model_design.ModelDesign
 
-    def feasible(self, scheme: str) -> bool:
-        """Whether the scheme, with its chosen gains, meets every limit on the training roads."""
-        c = self.train_check[scheme]
+    @property
+    def seeds(self) -> list[int]:
+        return self.league.seeds
+
+    def feasible(self, scheme: str, seed: int | None = None) -> bool:
+        """Whether the scheme's design of ``seed`` meets every limit on the training roads; without a
+        seed, whether the designs of more than half of the seeds do (the rule a ranked scheme meets)."""
+        if seed is None:
+            return 2 * sum(self.feasible(scheme, k) for k in self.seeds) > len(self.seeds)
+        c = self.train_check[(scheme, seed)]
         return c["ok"] and c["violation"] <= 0.0
+
+    def feasible_seeds(self, scheme: str) -> int:
+        return sum(self.feasible(scheme, k) for k in self.seeds)
 
 
 #: Most tasks one worker call carries (its runs stepped as one batch).
@@ -177,8 +202,19 @@ BATCH_CHUNK = 64
 def _map(ex, tasks: list[CaseTask]) -> list[dict]:
     """All tasks on the executor at once, results in task order (never completion order).
 
-    The tasks go out in chunks of up to :data:`BATCH_CHUNK` (yet >= 4 per worker), each chunk's
-    tasks on the same roads side by side so that their runs share a batched model."""
+    A scenario that repeats (an untuned scheme under every seed, two seeds that chose one point)
+    runs once: a run is a function of its scenario, so its copies are its result.  The tasks go
+    out in chunks of up to :data:`BATCH_CHUNK` (yet >= 4 per worker), each chunk's tasks on the
+    same roads side by side so that their runs share a batched model."""
+    keys = [json.dumps(t.raw, sort_keys=True) for t in tasks]
+    first: dict[str, int] = {}
+    for i, k in enumerate(keys):
+        first.setdefault(k, i)
+    if len(first) < len(tasks):
+        unique = list(first.values())
+        done = _map(ex, [tasks[i] for i in unique])
+        by_key = {keys[i]: r for i, r in zip(unique, done)}
+        return [by_key[k] for k in keys]
     workers = max(1, int(getattr(ex, "workers", 1)))
     size = max(1, min(BATCH_CHUNK, len(tasks) // (4 * workers)))
     order = sorted(range(len(tasks)), key=lambda i: tasks[i].road)
@@ -213,7 +249,7 @@ def _assess(lg: League, results: list[dict], reference: dict[str, dict]) -> dict
             "constraints": cons, "message": "", "per_road": ms}
 
 
-def _algorithm(spec, n_var: int):
+def _algorithm(spec, n_var: int, seed: int):
     from pymoo.algorithms.soo.nonconvex.de import DE
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.core.problem import Problem
@@ -225,7 +261,7 @@ def _algorithm(spec, n_var: int):
 
     alg = GA(pop_size=t.population, eliminate_duplicates=True) if t.method == "ga" else DE(pop_size=t.population)
     problem = Unit()
-    alg.setup(problem, termination=("n_gen", t.generations + 1), seed=spec.seed)
+    alg.setup(problem, termination=("n_gen", t.generations + 1), seed=seed)
     return alg, problem
 
 
@@ -238,34 +274,43 @@ def _choose(evals: list[dict]) -> int:
     return min(range(len(evals)), key=lambda i: (evals[i]["violation"], evals[i]["objective"], i))
 
 
-def _tune(lg: League, ex, reference, log) -> tuple[dict[str, SchemeTuning], list[dict]]:
+def _tune(lg: League, ex, schemes: list[Scheme], starts: dict[str, list[float]], reference,
+          log) -> tuple[dict[str, list[SchemeTuning]], list[dict]]:
+    """Every tuned scheme under every seed, all of them in lock step: one executor map per
+    generation.  ``starts``: per scheme, a point that replaces the first individual of every seed's
+    first generation (the model design)."""
     from pymoo.core.evaluator import Evaluator
     from pymoo.problems.static import StaticProblem
     spec = lg.spec
-    tunings = {s.name: SchemeTuning(s) for s in spec.schemes}
-    algs = {s.name: _algorithm(spec, len(s.tune)) for s in spec.schemes if s.tune}
+    tunings = {s.name: [SchemeTuning(s, k, start=starts.get(s.name)) for k in lg.seeds] for s in schemes}
+    algs = {(s.name, j): _algorithm(spec, len(s.tune), k) for s in schemes if s.tune
+            for j, k in enumerate(lg.seeds)}
     seen: list[dict] = []
     gen = 0
     while any(alg.has_next() for alg, _ in algs.values()):
         asked, tasks = {}, []
-        for name, (alg, _) in algs.items():
+        for (name, j), (alg, _) in algs.items():
             if alg.has_next():
                 pop = alg.ask()
-                asked[name] = (pop, len(tasks))
-                s = tunings[name].scheme
+                tu = tunings[name][j]
+                if gen == 0 and tu.start is not None:
+                    X = pop.get("X")
+                    X[0] = tu.start
+                    pop.set("X", X)
+                asked[(name, j)] = (pop, len(tasks))
                 for x in pop.get("X"):
-                    tasks += [_task(lg, s, r, "tuning", x=[float(u) for u in x]) for r in spec.train]
+                    tasks += [_task(lg, tu.scheme, r, "tuning", x=[float(u) for u in x]) for r in spec.train]
         for t in tasks:
             if t.raw["road"] not in seen:
                 seen.append(t.raw["road"])
         results = _map(ex, tasks)
         n = len(spec.train)
-        for name, (pop, start) in asked.items():
-            alg, problem = algs[name]
-            tu = tunings[name]
+        for (name, j), (pop, start) in asked.items():
+            alg, problem = algs[(name, j)]
+            tu = tunings[name][j]
             F, G = [], []
-            for j, x in enumerate(pop.get("X")):
-                a = _assess(lg, results[start + j * n:start + (j + 1) * n], reference)
+            for i, x in enumerate(pop.get("X")):
+                a = _assess(lg, results[start + i * n:start + (i + 1) * n], reference)
                 xs = [float(u) for u in x]
                 tu.evaluations.append({"id": len(tu.evaluations), "generation": gen, "x": xs,
                                        "gains": {g.key: g.value(u) for g, u in zip(tu.scheme.tune, xs)}, **a})
@@ -277,9 +322,47 @@ def _tune(lg: League, ex, reference, log) -> tuple[dict[str, SchemeTuning], list
         log(f"tuning generation {gen}/{spec.tuning.generations}: {len(tasks)} simulations ({len(fails)} failed"
             + (f"; first: {fails[0][:160]}" if fails else "") + ")")
         gen += 1
-    for name in algs:
-        tunings[name].best = _choose(tunings[name].evaluations)
+    for name, j in algs:
+        tunings[name][j].best = _choose(tunings[name][j].evaluations)
     return tunings, seen
+
+
+def _model_designs(lg: League, log) -> tuple[list[Scheme], dict[str, list[float]], dict[str, object]]:
+    """The schemes to run (the suite's, each ``model_design`` scheme followed by its model-only
+    design ``<name>_model``, untuned), the start point of each such scheme's tuning, and the designs."""
+    spec = lg.spec
+    schemes, starts, designs = [], {}, {}
+    for s in spec.schemes:
+        schemes.append(s)
+        if not s.model_design:
+            continue
+        from ...model_design import design_on_model
+        from ...scenario import parse_scenario
+        mid = [0.5] * len(s.tune)
+        cases = [parse_scenario(lg.raw(s, r, x=mid), source=f"{lg.source}: {s.name} on {r.name}",
+                                base_dir=Path(lg.base_dir)) for r in spec.train]
+        d = design_on_model(s.controller, list(s.tune), cases, dict(spec.tuning.objective), dict(spec.limits),
+                            seed=spec.seed)
+        starts[s.name], designs[s.name] = [float(u) for u in d.u], d
+        schemes.append(Scheme(name=f"{s.name}{MODEL_SUFFIX}", controller=_with_values(s.controller, d.gains),
+                              note=f"{s.name} designed on the linear model only (no rig run): the start of "
+                                   f"{s.name}'s tuning"))
+        log(f"{s.name}: designed on the linear model in {d.evaluations} evaluations "
+            f"(model objective {d.model_objective:.4g})")
+    return schemes, starts, designs
+
+
+def _with_values(controller: dict, values: dict[str, float]) -> dict:
+    """The controller table with each (dotted) key set to its value."""
+    import copy
+    out = copy.deepcopy(controller)
+    for key, v in values.items():
+        *path, last = key.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = v
+    return out
 
 
 def run_league(lg: League, executor: cf.Executor | str | None = "serial",
@@ -302,22 +385,26 @@ def run_league(lg: League, executor: cf.Executor | str | None = "serial",
             raise ScenarioError([f"{lg.source}: tuning.objective: passive is zero on {', '.join(zero)}: "
                                  "no ratio to passive"])
         log(f"passive reference on {len(spec.train)} training roads")
-        tunings, seen = _tune(lg, ex, reference, log)
+        schemes, starts, designs = _model_designs(lg, log)
+        tunings, seen = _tune(lg, ex, schemes, starts, reference, log)
         times["tuning_s"] = time.perf_counter() - t0
         plants = list(lg.plant_overrides)
-        cases = [(s, r, p) for s in spec.schemes for p in plants for r in spec.test]
-        tasks = [_task(lg, s, r, "test", p, tunings[s.name].x) for s, r, p in cases]
-        # Every scheme on the training roads with its chosen gains: the limits verdict (feasible
+        seeds = list(enumerate(lg.seeds))
+        cases = [(s, r, p, j) for s in schemes for j, _ in seeds for p in plants for r in spec.test]
+        tasks = [_task(lg, s, r, "test", p, tunings[s.name][j].x) for s, r, p, j in cases]
+        # Every design on the training roads with its chosen gains: the limits verdict (feasible
         # or not) of tuned and untuned schemes alike, and a check that the choice reproduces.
-        checks = list(spec.schemes)
-        tasks += [_task(lg, s, r, "check", x=tunings[s.name].x) for s in checks for r in spec.train]
-        log(f"test: {len(cases)} simulations ({len(spec.schemes)} schemes x {len(spec.test)} roads x "
-            f"{len(plants)} plants)")
+        checks = [(s, j) for s in schemes for j, _ in seeds]
+        tasks += [_task(lg, s, r, "check", x=tunings[s.name][j].x) for s, j in checks for r in spec.train]
+        log(f"test: {len(cases)} simulations ({len(schemes)} schemes x {len(lg.seeds)} seeds x "
+            f"{len(spec.test)} roads x {len(plants)} plants; a repeated case runs once)")
         results = _map(ex, tasks)
         times["test_s"] = time.perf_counter() - t0 - times["tuning_s"]
-    test = {(s.name, r.name, p): res for (s, r, p), res in zip(cases, results)}
+    test = {(s.name, r.name, p, lg.seeds[j]): res for (s, r, p, j), res in zip(cases, results)}
     n = len(spec.train)
     check_res = results[len(cases):]
-    train_check = {s.name: _assess(lg, check_res[i * n:(i + 1) * n], reference) for i, s in enumerate(checks)}
+    train_check = {(s.name, lg.seeds[j]): _assess(lg, check_res[i * n:(i + 1) * n], reference)
+                   for i, (s, j) in enumerate(checks)}
     return LeagueResult(lg, reference, tunings, test, train_check, seen,
-                        getattr(ex, "describe", type(ex).__name__), time.perf_counter() - t0, times)
+                        getattr(ex, "describe", type(ex).__name__), time.perf_counter() - t0, times,
+                        schemes, designs)
