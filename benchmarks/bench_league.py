@@ -1,7 +1,8 @@
 """Benchmark: wall time of a league suite (default: the shipped default suite), serial and on a
 process pool of ``--workers`` workers, and their ratio; checks league.csv is byte-identical.
 
-The default suite's target: <= 10 minutes on a 2-core machine with its default budget.  The
+The default suite's target: <= 15 minutes on 2 workers on a 2-core machine with its default budget
+and seeds (the run prints the target beside the time).  The
 cores are shared with whatever else runs on the machine (the load average is printed before
 and after); ``--set`` overrides shrink the suite for a quick look.
 
@@ -33,8 +34,8 @@ def main() -> int:
     args = p.parse_args()
     lg = load_league(args.suite, args.overrides)
     specs = [s for s in ("serial", f"process:{args.workers}") if args.only is None or s.startswith(args.only)]
-    print(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, budget {lg.spec.tuning.budget}; "
-          f"load average before {os.getloadavg()[0]:.2f}")
+    print(f"{lg.spec.name}: {len(lg.spec.schemes)} schemes, budget {lg.spec.tuning.budget} per scheme and seed, "
+          f"{lg.spec.tuning.seeds} seed(s); load average before {os.getloadavg()[0]:.2f}")
     walls, csvs = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for spec in specs:
@@ -44,8 +45,10 @@ def main() -> int:
             out = Path(tmp) / spec.replace(":", "_")
             write_league_outputs(res, out)
             csvs[spec] = (out / "league.csv").read_bytes()
-            print(f"{spec:>10}: {walls[spec]:8.1f} s wall (tuning {res.times['tuning_s']:.1f} s, "
-                  f"test {res.times['test_s']:.1f} s)")
+            print(f"{spec:>10}: {walls[spec]:8.1f} s wall = {walls[spec] / 60:.1f} min (tuning "
+                  f"{res.times['tuning_s']:.1f} s, test {res.times['test_s']:.1f} s)"
+                  + (f"; target <= 15 min on 2 workers: {'met' if walls[spec] <= 900 else 'NOT met'}"
+                     if spec == "process:2" else ""))
     if len(walls) == 2:
         a, b = specs
         print(f"ratio serial / {b}: {walls[a] / walls[b]:.2f}x; league.csv identical: {csvs[a] == csvs[b]}")

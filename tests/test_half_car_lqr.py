@@ -169,6 +169,6 @@ def test_controller_interface_and_determinism():
     ff, fr = ctrl(obs_f, obs_f)
     assert ff == pytest.approx(fr, rel=1e-7)  # measured 2.5e-9: the Riccati solvers' round-off
     with pytest.raises(ValidationError):
-        HalfCarLQRParams(pitch_scale=1.0)
+        HalfCarLQRParams(pitch_scale=0.0)
     with pytest.raises(ValueError, match="dt"):
         HalfCarLQR(HalfCarLQRParams(), 0.0, p)

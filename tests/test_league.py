@@ -135,7 +135,20 @@ def test_the_default_suite_validates():
     assert set(lg.plant_overrides) == {"nominal", "payload_plus_50kg", "k_s_plus_30pct", "k_s_minus_30pct",
                                        "supply_minus_20pct"}
     with DEFAULT.open("rb") as f:
-        assert tomllib.load(f)["tuning"]["population"] * 5 == lg.spec.tuning.budget
+        t = tomllib.load(f)["tuning"]
+    assert t["population"] * (t["generations"] + 1) == lg.spec.tuning.budget
+    assert lg.spec.tuning.seeds >= 3
+
+
+@pytest.mark.parametrize("suite", ["default.toml", "half_car.toml"])
+def test_the_shipped_suites_test_on_independent_random_roads_with_repeated_tuning(suite):
+    """Every random test road draws its own profile (a distinct seed), and the shipped suites tune
+    every scheme with at least three optimiser seeds."""
+    lg = load_league(assets.scenarios_dir() / "league" / suite)
+    assert lg.spec.tuning.seeds >= 3
+    random = [(r.road.get("seed", r.seed), r.name) for r in lg.spec.test if r.road["kind"] == "iso8608"]
+    seeds = [k for k, _ in random]
+    assert len(random) >= 2 and len(set(seeds)) == len(seeds), random
 
 
 # ---- bad input: one line naming the key, exit 2, nothing written ---------------------------

@@ -9,12 +9,47 @@ road velocities as the disturbance).
 
 Regulator: minimises the continuous cost
 
-    J = ∫ (z̈/a_0)² + (θ̈/p_0)² + Σ_c [(d_c/d_0)² + ((z_uc − z_rc)/t_0)² + (u_c/f_0)²] dt
+    J = ∫ (z̈/a_0)² + (θ̈/p_0)² + (z/z_0)² + (θ/θ_0)²
+          + Σ_c [(d_c/d_0)² + ((z_uc − z_rc)/t_0)² + (u_c/f_0)²] dt
 
 (z̈, θ̈ depend on u: a cross term) under a zero-order hold at the control
 period: :func:`~afc_mujoco.controllers.discrete.sampled_cost` gives the exact
 discrete weights and ``control.dlqr`` the gain K, u_k = −K x̂_k.  The scales
-are Bryson's "largest acceptable value" of each term.
+are Bryson's "largest acceptable value" of each term: a_0 ``acc_scale``
+[m/s²], p_0 ``pitch_acc_scale`` [rad/s²], z_0 ``disp_scale`` [m] (the heave,
+the body's displacement at the centre of mass), θ_0 ``pitch_scale`` [rad],
+d_0 ``travel_scale``, t_0 ``tyre_scale`` [m] and f_0 ``force_scale`` [N]
+(d_0, t_0, f_0 the same at both corners).  The dynamic tyre load is
+k_tc (z_uc − z_rc), so t_0 is its scale too (t_0 k_tc [N]).  J / f_0² has the
+same minimiser, so the gain depends only on the ratios a_0/f_0, p_0/f_0,
+z_0/f_0, ...: a tuner should hold ``force_scale`` fixed and tune the others.
+
+Heave and pitch (``disp_scale``, ``pitch_scale``; each None by default: no
+term).  Both are absolute, z = (b z_sf + a z_sr)/(a + b) and
+θ = (z_sf − z_sr)/(a + b) with the body at each corner z_sc = d_c +
+(z_uc − z_rc) + z_rc (the metrics' heave and pitch), and their road part is a
+mode no force moves (the road heights integrate the road velocities): weighted
+as it is, the sampled Riccati equation has no stabilising solution (two
+uncontrollable modes on the unit circle).  The design's choice, as the quarter
+car's ``disp_scale`` (:mod:`afc_mujoco.controllers.lqr`): the regulator sees
+each road height through a first-order high-pass at ``disp_corner`` f_r
+(default :data:`~afc_mujoco.controllers.lqr.DEFAULT_DISP_CORNER` = 0.1 Hz,
+ω_r = 2π f_r), e_c = s/(s + ω_r) z_rc, i.e. ė_c = ż_rc − ω_r e_c, a stable
+mode, and z, θ in the cost take e_c for z_rc: the heave and pitch from a
+slowly moving reference, the road low-passed at f_r (the body follows a slow
+climb instead of holding against it with a constant force: the law's static
+heave per metre of road lift is 1).  f_r sits below the body modes (~1 Hz)
+and near the ISO 8608 band's low end (n_min v = 0.011 v: 0.17 Hz at 15 m/s).
+The policy computes e_c from the Kalman filter's road estimates (the LVDTs
+road_disp see them) with the sampled high-pass e_k = α e_{k−1} +
+c (ẑ_r,k − ẑ_r,k−1), α = e^{−ω_r dt}, c = (1 − α)/(ω_r dt), and
+u_k = −K [x̂_k; e_k]: two more policy states (at α, inside the unit circle).
+Without either scale the design is the 8-state one on the relative state, to
+the bit (K 0 on the road heights).  Measured on the closed form of the sampled
+loop (1 ms, ISO 8608 class C at 20 m/s, du_zhang; tests/test_halfcar_lqr_weights.py):
+z_0 = 1 cm lowers the heave RMS ×0.36 (13.7 → 4.9 mm) for travel ×1.20-1.27 and
+strut force ×1.6-1.7; θ_0 = 0.01 rad lowers the pitch RMS ×0.49 (2.42 →
+1.18 mrad) for travel ×0.87-1.11.
 
 Estimator: a steady-state discrete Kalman filter (``control.dlqe``) on both
 corners' accelerometers and LVDTs (:data:`KF_CHANNELS`), with both load cells'
@@ -28,23 +63,26 @@ without preview that is all the filter can use), each of one-sided PSD
     x̂⁻_k = A_d x̂_{k−1} + B_d u_{k−1},   x̂_k = x̂⁻_k + M (y_k − C x̂⁻_k − D f_act,k)
 
 Regulator and filter fold into one discrete LTI policy from the 12 readings
-(:data:`afc_mujoco.halfcar.linear.LOOP_CHANNELS`) to the two commands.
+(:data:`afc_mujoco.halfcar.linear.LOOP_CHANNELS`) to the two commands (10
+states; 12 with the heave or pitch term).
 """
 
 from __future__ import annotations
 
-from typing import Mapping
+import math
+from typing import Mapping, Optional
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from ..controllers.lqr import LQRParams
+from ..controllers.lqr import LQRParams, disp_corner
 from ..controllers.discrete import sampled_cost, sampled_noise, sampled_plant
 from . import linear
 from .contract import CORNERS, HalfCarParams
 
 __all__ = ["HalfCarLQR", "HalfCarLQRParams", "HalfCarLQGDesign", "HalfCarPolicy", "KF_CHANNELS",
-           "ROAD_STATES", "cost_weights", "road_plant", "measurement_model", "design_lqg", "loop_matrix"]
+           "ROAD_STATES", "cost_weights", "body_cost_weights", "road_plant", "body_plant", "measurement_model",
+           "design_lqg", "loop_matrix"]
 
 #: Each corner's estimator readings; the policy also reads each corner's f_act (the known input).
 KF_CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp")
@@ -56,11 +94,26 @@ _FILTER_SCALE = np.array([1e3] * 4 + [1e2] * 4 + [1e3] * 2)
 
 class HalfCarLQRParams(LQRParams):
     """The quarter car's LQG parameters (scales per corner, the filter's noise and road PSD per
-    wheel) and the pitch acceleration scale of the whole-body cost."""
+    wheel; ``disp_scale`` the heave's), the pitch acceleration and pitch angle scales of the
+    whole-body cost."""
 
     pitch_acc_scale: float = Field(
         1.0, gt=0, description="pitch acceleration scale p_0 of the cost [rad/s^2] (1 rad/s^2 is 1.4 m/s^2 "
                                "at an axle 1.4 m from the centre of mass)")
+    disp_scale: Optional[float] = Field(
+        None, gt=0, description="heave scale z_0 of the cost [m]: the body's displacement at the centre of "
+                                "mass from the road reference low-passed at disp_corner (default none: no term)")
+    pitch_scale: Optional[float] = Field(
+        None, gt=0, description="pitch angle scale θ_0 of the cost [rad] from the road reference low-passed "
+                                "at disp_corner (default none: no term; 0.01 rad is 14 mm at an axle 1.4 m "
+                                "from the centre of mass)")
+
+    @model_validator(mode="after")
+    def _corner_needs_disp(self):   # replaces the quarter car's check: disp_corner serves both terms here
+        if self.disp_corner is not None and self.disp_scale is None and self.pitch_scale is None:
+            raise ValueError("disp_corner: acts only on the heave and pitch terms; set disp_scale or "
+                             "pitch_scale too")
+        return self
 
 
 def cost_weights(p: HalfCarParams, q: HalfCarLQRParams) -> np.ndarray:
@@ -75,6 +128,24 @@ def cost_weights(p: HalfCarParams, q: HalfCarLQRParams) -> np.ndarray:
     return R.T @ R
 
 
+def body_cost_weights(p: HalfCarParams, q: HalfCarLQRParams) -> np.ndarray:
+    """W (12×12) of J = ∫ [x; e; u]ᵀ W [x; e; u] dt (x = linear.REL_STATES, e = both road heights
+    high-passed at disp_corner [m], u = (u_f, u_r)): :func:`cost_weights` (0 on e) plus the heave and
+    pitch terms of the scales that are set, with e_c for z_rc."""
+    W = np.zeros((12, 12))
+    ix = list(range(8)) + [10, 11]
+    W[np.ix_(ix, ix)] = cost_weights(p, q)
+    e = np.eye(12)
+    z_s = {c: e[j] + e[2 + j] + e[8 + j] for j, c in enumerate(CORNERS)}  # d_c + (z_uc − z_rc) + e_c
+    rows = []
+    if q.disp_scale is not None:
+        rows.append((p.b * z_s["front"] + p.a * z_s["rear"]) / (p.wheelbase * q.disp_scale))
+    if q.pitch_scale is not None:
+        rows.append((z_s["front"] - z_s["rear"]) / (p.wheelbase * q.pitch_scale))
+    R = np.array(rows)
+    return W + R.T @ R
+
+
 def road_plant(p: HalfCarParams) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) with x = ROAD_STATES and u = linear.REL_INPUTS (road velocities [m/s], strut forces [N])."""
     A, B, _, _ = linear.relative_state_space(p)
@@ -82,6 +153,37 @@ def road_plant(p: HalfCarParams) -> tuple[np.ndarray, np.ndarray]:
     Ae[:8, :8] = A
     Be = np.vstack([B, np.eye(4)[:2]])
     return Ae, Be
+
+
+def body_plant(p: HalfCarParams, q: HalfCarLQRParams) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the regulator's model with the heave or pitch term: x = [linear.REL_STATES, e_f, e_r]
+    with ė_c = ż_rc − ω_r e_c (e_c the road height high-passed at disp_corner [m]),
+    u = linear.REL_INPUTS (road velocities [m/s], strut forces [N])."""
+    Ae, Be = road_plant(p)
+    Ae[8, 8] = Ae[9, 9] = -2.0 * math.pi * disp_corner(q)
+    return Ae, Be
+
+
+def _weights_body(q: HalfCarLQRParams) -> bool:
+    return q.disp_scale is not None or q.pitch_scale is not None
+
+
+def _regulator_gain(p: HalfCarParams, q: HalfCarLQRParams, dt: float) -> np.ndarray:
+    """K of the sampled LQR of the module docstring: 2×10 over ROAD_STATES (0 on the road heights);
+    with the heave or pitch term 2×12 over [ROAD_STATES, e_f, e_r] (0 on the road heights)."""
+    import control
+
+    if not _weights_body(q):
+        A, B, _, _ = linear.relative_state_space(p)
+        Ad, Bd = sampled_plant(A, B, dt)
+        Qd, Rd, Nd = sampled_cost(A, B[:, 2:], cost_weights(p, q), dt)
+        K, _, _ = control.dlqr(Ad, Bd[:, 2:], Qd, Rd, Nd)
+        return np.hstack([np.asarray(K), np.zeros((2, 2))])  # the road heights do not enter the law
+    A, B = body_plant(p, q)
+    Ad, Bd = sampled_plant(A, B[:, 2:], dt)
+    Qd, Rd, Nd = sampled_cost(A, B[:, 2:], body_cost_weights(p, q), dt)
+    K = np.asarray(control.dlqr(Ad, Bd, Qd, Rd, Nd)[0])
+    return np.hstack([K[:, :8], np.zeros((2, 2)), K[:, 8:]])
 
 
 def measurement_model(p: HalfCarParams) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +238,8 @@ class HalfCarPolicy:
 
 
 class HalfCarLQGDesign:
-    """The pieces of a design (SI, states ROAD_STATES): K (2×10, 0 on the road heights), filter gain
+    """The pieces of a design (SI, states ROAD_STATES): K (2×10, 0 on the road heights; with the heave
+    or pitch term 2×12, the last two columns on the high-passed roads e_f, e_r), filter gain
     M (10×10), the sampled plant (A_d; B_d with columns ż_rf, ż_rr, u_f, u_r) and the policy."""
 
     def __init__(self, K, M, Ad, Bd, policy: HalfCarPolicy):
@@ -158,11 +261,7 @@ def design_lqg(p: HalfCarParams, q: HalfCarLQRParams, dt: float) -> HalfCarLQGDe
     linear.check_params(p)
     if not (dt > 0 and np.isfinite(dt)):
         raise ValueError(f"half-car LQR: dt must be > 0 [s], got {dt!r}")
-    A, B, _, _ = linear.relative_state_space(p)
-    Ad, Bd = sampled_plant(A, B, dt)
-    Qd, Rd, Nd = sampled_cost(A, B[:, 2:], cost_weights(p, q), dt)
-    K, _, _ = control.dlqr(Ad, Bd[:, 2:], Qd, Rd, Nd)
-    K = np.hstack([np.asarray(K), np.zeros((2, 2))])  # the road heights do not enter the law
+    K = _regulator_gain(p, q, dt)
 
     Ae, Be = road_plant(p)
     Aed, Bed = sampled_plant(Ae, Be, dt)
@@ -177,10 +276,22 @@ def design_lqg(p: HalfCarParams, q: HalfCarLQRParams, dt: float) -> HalfCarLQGDe
     M = Ti @ np.linalg.solve(Cs @ Ps @ Cs.T + np.eye(10), Cs @ Ps).T @ Sy
 
     # State s_k = x̂_{k−1}; readings in KF order (front 5, rear 5) then (f_act,f, f_act,r).
-    Ac = (np.eye(10) - M @ Cm) @ (Aed - Bed[:, 2:] @ K)
+    Kx, Ke = K[:, :10], K[:, 10:]
+    G = np.eye(10) - M @ Cm
+    Ac = G @ (Aed - Bed[:, 2:] @ Kx)
     Bkf = np.hstack([M, -M @ Dm])
     # Reorder the columns to LOOP_CHANNELS: front (5 + f_act), rear (5 + f_act).
     Bc = Bkf[:, [0, 1, 2, 3, 4, 10, 5, 6, 7, 8, 9, 11]]
+    if Ke.size:
+        # State s_k = [x̂_{k−1}; e_{k−1}]: e_k = α e_{k−1} + c (ẑ_r,k − ẑ_r,k−1), the design's sampled
+        # high-pass (α = e^{−ω_r dt}, c = (1 − α)/(ω_r dt): ż_r held as the increment / dt).
+        w = 2.0 * math.pi * disp_corner(q)
+        alpha = math.exp(-w * dt)
+        c = (1.0 - alpha) / (w * dt)
+        A12 = -G @ Bed[:, 2:] @ Ke
+        r = np.eye(10)[8:]   # picks ẑ_rf, ẑ_rr
+        Ac = np.block([[Ac, A12], [c * r @ (Ac - np.eye(10)), alpha * np.eye(2) + c * r @ A12]])
+        Bc = np.vstack([Bc, c * r @ Bc])
     policy = HalfCarPolicy(Ac, Bc, -K @ Ac, -K @ Bc)
     return HalfCarLQGDesign(K, M, Aed, Bed, policy)
 

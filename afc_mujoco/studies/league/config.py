@@ -91,10 +91,15 @@ class Scheme(Strict):
     model_design: bool = Field(False, description="lqr, hinf: first optimise the tuned keys on the linear model "
                                                   "(no rig run); every seed's tuning starts from that design, "
                                                   "and the league also reports it untuned as <name>_model")
+    model_margin: float = Field(1.0, gt=0, le=1, description="model_design: the linear model designs for each "
+                                                                 "limit times this factor (the linear model has no "
+                                                                 "tyre lift-off, valve or bump stop: it is optimistic)")
     note: str = ""
 
     @model_validator(mode="after")
     def _model(self):
+        if "model_margin" in self.model_fields_set and not self.model_design:
+            raise ValueError("model_margin: acts only with model_design = true")
         if self.model_design and self.kind not in MODEL_KINDS:
             raise ValueError(f"model_design: only the model-based kinds {', '.join(MODEL_KINDS)} have a linear "
                              f"design to optimise, not {self.kind!r}")
@@ -241,6 +246,15 @@ class LeagueSuite(Strict):
                              f"evaluations × {len(self.train)} training roads + every design × "
                              f"{len(self.test)} test roads × {len(self.plants) + 1} plants = {count(n)} "
                              f"simulations; at most {count(MAX_SIMULATIONS)}")
+        return self
+
+    @model_validator(mode="after")
+    def _model_rig(self):
+        if self.base.get("rig", {}).get("kind", "quarter_car") != "quarter_car":
+            bad = [f"schemes.{i}.model_design" for i, s in enumerate(self.schemes) if s.model_design]
+            if bad:
+                raise ValueError(f"{bad[0]}: the linear-model design (afc_mujoco.model_design) is the quarter "
+                                 "car's; on this rig kind tune the scheme on the rig (drop model_design)")
         return self
 
     @property

@@ -341,12 +341,12 @@ def _model_designs(lg: League, log) -> tuple[list[Scheme], dict[str, list[float]
         mid = [0.5] * len(s.tune)
         cases = [parse_scenario(lg.raw(s, r, x=mid), source=f"{lg.source}: {s.name} on {r.name}",
                                 base_dir=Path(lg.base_dir)) for r in spec.train]
-        d = design_on_model(s.controller, list(s.tune), cases, dict(spec.tuning.objective), dict(spec.limits),
-                            seed=spec.seed)
+        limits = {k: v * s.model_margin for k, v in spec.limits.items()}
+        d = design_on_model(s.controller, list(s.tune), cases, dict(spec.tuning.objective), limits, seed=spec.seed)
         starts[s.name], designs[s.name] = [float(u) for u in d.u], d
         schemes.append(Scheme(name=f"{s.name}{MODEL_SUFFIX}", controller=_with_values(s.controller, d.gains),
-                              note=f"{s.name} designed on the linear model only (no rig run): the start of "
-                                   f"{s.name}'s tuning"))
+                              note=f"{s.name} designed on the linear model only (no rig run; limits x "
+                                   f"{s.model_margin:g}): the start of {s.name}'s tuning"))
         log(f"{s.name}: designed on the linear model in {d.evaluations} evaluations "
             f"(model objective {d.model_objective:.4g})")
     return schemes, starts, designs
