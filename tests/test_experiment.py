@@ -4,7 +4,8 @@ hydraulic strut on the 4 cm bump.
 Chapter 7 (``ch7_experiment_*_lab``: 100 Hz, 12-bit card, the ``lab`` profile):
 SANAFC in its 12-20 s window beats PID in its 2-10 s window and passive (same
 window) on RMS body acceleration and displacement, at both sines -- the seed's
-qualitative result.  Bump: with the slow position loop (``afc.position_gain``)
+qualitative result (against the seed's printed PID gains; against a PID tuned on the
+lab chain: tests/test_ch7_tuned_pid.py).  Bump: with the slow position loop (``afc.position_gain``)
 no AFC scheme is worse than passive on body acceleration or displacement.
 """
 
@@ -30,9 +31,11 @@ def _window(ts, lo, hi, key):
     return _rms(ts[key][(t >= lo) & (t < hi)])
 
 
-def _experiment(name):
+def _experiment(name, run="pid_then_sanafc"):
+    """Reductions (1 - RMS / passive RMS over the same window) of ``run``: its PID in 2-10 s,
+    its SANAFC in 12-20 s."""
     r = simulate(load_scenario(os.path.join(SEED, name), ["output.record=false"]))
-    passive, active = (run.timeseries for run in r.runs.values())
+    passive, active = r.runs["passive"].timeseries, r.runs[run].timeseries
     out = {}
     for label, (lo, hi) in (("pid", (2.0, 10.0)), ("sanafc", (12.0, 20.0))):
         for key in ("body_acc", "z_s"):

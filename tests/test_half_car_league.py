@@ -41,3 +41,9 @@ def test_the_half_car_suite_validates():
     assert {"passive", "skyhook", "pid", "lqr", "pid_afc", "skyhook_afc", "afcis"} == kinds
     assert set(lg.plant_overrides) == {"nominal", "payload_plus_100kg", "springs_minus_30pct", "supply_minus_20pct"}
     assert "rig.front_k_s=12600.0" in " ".join(lg.plant_overrides["springs_minus_30pct"])
+
+
+def test_a_model_design_on_the_half_car_is_refused_naming_the_key():
+    from afc_mujoco.errors import ScenarioError
+    with pytest.raises(ScenarioError, match=r"schemes\.3\.model_design: the linear-model design .* quarter car"):
+        load_league(CI, ["schemes.3.model_design=true"])

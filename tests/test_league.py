@@ -166,6 +166,7 @@ BAD = [
     (["--set", "tuning.seeds=1.5"], "tuning.seeds"),
     (["--set", "schemes.2.tune.0.low=1e6"], "schemes.2.tune.0"),
     (["--set", "schemes.2.model_design=true"], "model_design"),
+    (["--set", "schemes.1.model_margin=0.8"], "model_margin"),
 ]
 
 

@@ -164,3 +164,44 @@ def test_at_bounds_in_the_optimisers_coordinate():
                tune=[Gain(key="kp", low=10.0, high=1e5, scale="log"), Gain(key="kd", low=0.0, high=1.0)])
     assert stats.at_bounds(s, [0.5, 0.5]) == []
     assert stats.at_bounds(s, [0.019, 0.981]) == ["kp = 11.91 (low bound 10)", "kd = 0.981 (high bound 1)"]
+
+
+# ---- designed on the model, tuned on the rig -------------------------------------------------
+
+MODEL_LQR = """
+[[schemes]]
+name = "lqr4"
+controller = { kind = "lqr", force_scale = 2000.0 }
+tune = [{ key = "acc_scale", low = 0.05, high = 20.0, scale = "log" },
+        { key = "disp_scale", low = 0.002, high = 1.0, scale = "log" },
+        { key = "travel_scale", low = 0.003, high = 1.0, scale = "log" },
+        { key = "tyre_scale", low = 0.0005, high = 0.2, scale = "log" }]
+model_design = true
+model_margin = 0.8
+"""
+
+
+@pytest.mark.slow
+def test_a_model_design_starts_every_seed_and_is_reported_on_its_own(tmp_path):
+    path = tmp_path / "suite.toml"
+    path.write_text(CI.read_text() + MODEL_LQR)
+    lg = load_league(path, ["tuning.generations=0"])
+    res = run_league(lg, "serial")
+    d = res.model_designs["lqr4"]
+    names = [s.name for s in res.schemes]
+    assert names[names.index("lqr4") + 1] == "lqr4_model"            # reported beside its scheme
+    model = res.schemes[names.index("lqr4_model")]
+    assert not model.tune and all(model.controller[k] == v for k, v in d.gains.items())
+    for tu in res.tuning["lqr4"]:                                     # every seed starts from it
+        assert tu.evaluations[0]["x"] == d.u
+        assert tu.evaluations[0]["gains"] == pytest.approx(d.gains, rel=1e-12)
+    # the model design met the limits x 0.8 on the linear model
+    assert d.feasible and all(v <= 0 for v in d.model_constraints.values())
+    rows = league_rows(res)
+    assert {r["design"] for r in rows if r["scheme"] == "lqr4_model"} == {"model"}
+    doc = report_markdown(res, rows, standings(res, rows))
+    assert "### Designed on the model, tuned on the rig" in doc and "| lqr4 |" in doc.split("### Designed")[1]
+    # a seed's tuning never ends worse on the training roads than the design it started from
+    for tu in res.tuning["lqr4"]:
+        if tu.evaluations[0]["ok"] and tu.evaluations[0]["violation"] <= 0:
+            assert tu.evaluations[tu.best]["objective"] <= tu.evaluations[0]["objective"]

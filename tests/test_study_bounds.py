@@ -126,8 +126,8 @@ def test_league_total_simulations_are_bounded():
     raw["train"] = [dict(raw["train"][0], name=f"train{i}") for i in range(3)]
     with pytest.raises(ValidationError) as exc:
         LeagueSuite.model_validate(raw)
-    assert ("4 tuned schemes × 100000 evaluations × 3 training roads + 5 schemes × 2 test roads × 2 plants "
-            "= 1.2e6 simulations; at most 1e6") in str(exc.value)
+    assert ("4 tuned schemes × 2 seeds × 100000 evaluations × 3 training roads + every design × 2 test roads "
+            "× 2 plants = 2.4e6 simulations; at most 1e6") in str(exc.value)
 
 
 def test_identify_sizes_are_bounded(tmp_path, capsys):
