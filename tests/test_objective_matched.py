@@ -315,3 +315,19 @@ def test_model_design_is_within_5_percent_of_an_independent_model_optimum_on_the
                {"acc_scale": 1.0, "disp_scale": 0.03, "travel_scale": 0.03, "tyre_scale": 0.008}.items()) > 1.0
     mine, theirs = _test_road_score(lg, d.gains), _test_road_score(lg, ind)
     assert mine[1] <= 1.05 * theirs[1], (d.gains, ind, mine, theirs)
+
+
+def test_an_inaccurate_riccati_solution_is_a_refused_design_not_a_crash():
+    """python-control raises slycot's result warning as an exception when a Riccati solution is
+    inaccurate (a weight ratio of 1e8 can do it); the design helper names the kind in a ValueError,
+    which a scenario refuses (exit 2) and a league counts as a failed case."""
+    from afc_mujoco.controllers.discrete import designed
+    from slycot.exceptions import SlycotResultWarning
+
+    def inaccurate(*args):
+        raise SlycotResultWarning("The computed solution may be inaccurate due to poor\nscaling", 1, 1)
+
+    with pytest.raises(ValueError, match=r"^lqr: the design has no accurate solution for these weights "
+                                         r"\(The computed solution may be inaccurate due to poor scaling\)"):
+        designed("lqr", inaccurate, 1, 2)
+    assert designed("lqr", lambda a, b: a + b, 1, 2) == 3

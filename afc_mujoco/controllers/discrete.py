@@ -24,7 +24,7 @@ from scipy.linalg import expm
 
 from .. import linear
 
-__all__ = ["CHANNELS", "ROAD_STATES", "LTIPolicy", "road_plant", "measurement_model", "sampled_plant",
+__all__ = ["CHANNELS", "ROAD_STATES", "designed", "LTIPolicy", "road_plant", "measurement_model", "sampled_plant",
            "sampled_cost", "sampled_noise", "closed_loop", "loop_eigenvalues"]
 
 #: Measurement channels a policy may use: the rig's sensors (SI), the
@@ -34,6 +34,18 @@ CHANNELS = ("body_acc", "wheel_acc", "susp_defl", "body_disp", "road_disp", "f_a
 #: The state of the plant with the road: linear.REL_STATES and the road height
 #: z_r [m], which the frame-referenced LVDTs body_disp and road_disp see.
 ROAD_STATES = linear.REL_STATES + ("z_r",)
+
+
+def designed(kind: str, design, *args):
+    """``design(*args)``, a Riccati or H-infinity design, with python-control's refusal of an
+    inaccurate solution (it raises slycot's result *warning* as an exception: poor scaling, or
+    eigenvalues on the unit circle) turned into a ValueError naming the controller kind, so that
+    a design the weights make unsolvable is a refused scenario (exit 2) or a failed league case."""
+    try:
+        return design(*args)
+    except Warning as exc:
+        text = " ".join(str(exc).split())
+        raise ValueError(f"{kind}: the design has no accurate solution for these weights ({text})") from exc
 
 
 def road_plant(q: linear.QuarterCar) -> tuple[np.ndarray, np.ndarray]:

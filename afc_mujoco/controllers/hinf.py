@@ -57,7 +57,7 @@ from pydantic import Field, model_validator
 
 from .. import linear
 from .base import Controller, ParamsBase, register
-from .discrete import LTIPolicy, closed_loop, loop_eigenvalues
+from .discrete import LTIPolicy, designed, closed_loop, loop_eigenvalues
 from .lqr import DEFAULT_DISP_CORNER
 
 __all__ = ["HInf", "HInfParams", "HInfDesign", "augmented_plant", "design_hinf"]
@@ -204,7 +204,7 @@ class HInf(Controller):
     def __init__(self, params, context):
         super().__init__(params, context)
         q = linear.QuarterCar.from_mapping(context.rig.as_dict())
-        self.design = design_hinf(q, params, context.dt)
+        self.design = designed("hinf", design_hinf, q, params, context.dt)
         self.policy = self.design.policy
 
     def reset(self):

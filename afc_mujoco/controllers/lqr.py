@@ -65,7 +65,7 @@ from pydantic import Field, model_validator
 
 from .. import linear
 from .base import Controller, ParamsBase, register
-from .discrete import LTIPolicy, measurement_model, road_plant, sampled_cost, sampled_noise, sampled_plant
+from .discrete import LTIPolicy, designed, measurement_model, road_plant, sampled_cost, sampled_noise, sampled_plant
 
 __all__ = ["LQR", "LQRParams", "LQGDesign", "design_lqg", "DEFAULT_DISP_CORNER", "disp_corner", "disp_plant"]
 
@@ -228,7 +228,7 @@ class LQR(Controller):
             raise ValueError("pitch_scale: the quarter car has no pitch (a half-car key, [rig] kind = "
                              "\"half_car\")")
         q = linear.QuarterCar.from_mapping(context.rig.as_dict())
-        self.design = design_lqg(q, params, context.dt)
+        self.design = designed("lqr", design_lqg, q, params, context.dt)
         self.policy = self.design.policy
 
     def reset(self):

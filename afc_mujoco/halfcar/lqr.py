@@ -76,7 +76,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..controllers.lqr import LQRParams, disp_corner
-from ..controllers.discrete import sampled_cost, sampled_noise, sampled_plant
+from ..controllers.discrete import designed, sampled_cost, sampled_noise, sampled_plant
 from . import linear
 from .contract import CORNERS, HalfCarParams
 
@@ -331,7 +331,7 @@ class HalfCarLQR:
 
     def __init__(self, params: HalfCarLQRParams, dt: float, rig: HalfCarParams):
         self.params, self.dt, self.rig = params, float(dt), rig
-        self.design = design_lqg(rig, params, self.dt)
+        self.design = designed("lqr", design_lqg, rig, params, self.dt)
         self.policy = self.design.policy
 
     def reset(self) -> None:

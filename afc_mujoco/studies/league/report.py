@@ -307,11 +307,15 @@ def _tuning_lines(res: LeagueResult, table: list[dict]) -> list[str]:
         reproduced = all(res.train_check[(s.name, tu.seed)]["objective"] == tu.evaluations[tu.best]["objective"]
                          for tu in tus)
         bounds = "; ".join(f"seed {k}: {', '.join(v)}" for k, v in c["at_bounds"].items()) or "none"
+        late = (f"{100 * c['late_improvement']:.1f} % in the last quarter" if math.isfinite(c["late_improvement"])
+                else "a seed had no feasible point by ¾ of the budget")
         lines.append(f"| {s.name} | {len(tus[0].evaluations)} | "
-                     + " / ".join(_f(x, ".4g") for x in checks) + ("" if reproduced else " (NOT reproduced)")
-                     + f" | {'yes' if c['converged'] else '**no**'} ({100 * c['late_improvement']:.1f} % in the last quarter) | "
-                     f"{100 * c['spread']:.1f} % | " + ", ".join(f"{k} = {v:.5g}" for k, v in med.gains.items())
-                     + f" | {bounds} |")
+                     + " / ".join(_f(x, ".4g") + ("" if res.feasible(s.name, k) else " (infeasible)")
+                                  for x, k in zip(checks, res.seeds))
+                     + ("" if reproduced else " (NOT reproduced)")
+                     + f" | {'yes' if c['converged'] else '**no**'} ({late}) | "
+                     + (f"{100 * c['spread']:.1f} %" if c["spread"] is not None else "—") + " | "
+                     + ", ".join(f"{k} = {v:.5g}" for k, v in med.gains.items()) + f" | {bounds} |")
     not_conv = [n for n, c in summ.items() if not c["converged"]]
     lines += ["", ("Not converged: " + ", ".join(not_conv) + f" (raise tuning.generations; the budget is "
                    f"{spec.tuning.budget} per seed).") if not_conv else "Every tuned scheme converged."]
@@ -424,7 +428,8 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
                 edgecolor="0.2", linewidth=0.5, xerr=err, error_kw={"elinewidth": 0.8, "capsize": 2})
     ax.set_yticks(y, [(f"{st['rank']}{'=' if st.get('tied_with_above') else ''}. " if st.get("rank") else "")
                       + st["scheme"] + ("" if st["feasible"] else " (infeasible)")
-                      + (f" ({len(st['test_limit_roads'])} test roads over a limit)" if st["test_limit_roads"] else "")
+                      + (f" (over a limit on {len(st['test_limit_roads'])} test road"
+                         f"{'s' if len(st['test_limit_roads']) > 1 else ''})" if st["test_limit_roads"] else "")
                       for st in order], fontsize=8)
     ax.invert_yaxis()
     claim = ax.axvline(-res.league.spec.claim.vs_passive, color="k", ls="--", lw=1, label="claim vs passive")
@@ -467,12 +472,18 @@ def convergence_figure(res: LeagueResult) -> bytes | None:
     rows_n = math.ceil(len(tuned) / cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(3.2 * cols, 2.4 * rows_n + 0.6), squeeze=False)
     for ax, s in zip(axes.flat, tuned):
-        n = 0
+        n, never = 0, []
         for tu in res.tuning[s.name]:
             c = tu.best_so_far()
             n = len(c)
             ax.plot(np.arange(1, n + 1), c, lw=1.2, label=f"seed {tu.seed}")
+            if not any(math.isfinite(v) for v in c):
+                never.append(tu.seed)
         ax.axvspan(math.ceil(0.75 * n), n, color="0.9", zorder=0)
+        ax.set_xlim(1, max(n, 2))
+        if never:
+            ax.text(0.5, 0.5, f"no feasible point: seed {', '.join(map(str, never))}", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=8, color="tab:red")
         ok = summ[s.name]["converged"]
         ax.set_title(f"{s.name}: {'converged' if ok else 'NOT converged'}", fontsize=9,
                      color="k" if ok else "tab:red")

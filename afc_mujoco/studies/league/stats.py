@@ -83,7 +83,8 @@ def bootstrap(a: np.ndarray, b: np.ndarray | None, rng: np.random.Generator,
 def convergence(curves: list[list[float]]) -> dict:
     """From each seed's best-so-far training score (after each evaluation): whether the tuning
     converged (module rule), the worst seed's improvement over the last quarter [-], the final
-    scores and their spread (max − min over the median) [-]."""
+    scores and their spread (max − min over the median) [-] (None unless every seed found a feasible
+    point and there are two or more)."""
     finals, late = [], []
     for c in curves:
         if not c:
@@ -94,8 +95,8 @@ def convergence(curves: list[list[float]]) -> dict:
         late.append(math.inf if not (math.isfinite(before) and math.isfinite(final))
                     else (before - final) / abs(final) if final else 0.0)
     finite = [f for f in finals if math.isfinite(f)]
-    spread = (max(finite) - min(finite)) / abs(float(np.median(finite))) if len(finite) > 1 and np.median(finite) \
-        else 0.0
+    spread = (max(finite) - min(finite)) / abs(float(np.median(finite))) if len(finite) == len(finals) > 1 \
+        and np.median(finite) else None
     worst = max(late) if late else math.inf
     return {"converged": bool(late) and worst <= CONVERGED, "late_improvement": worst, "finals": finals,
             "spread": spread}
