@@ -48,7 +48,7 @@ def main() -> int:
             print(f"{spec:>10}: {walls[spec]:8.1f} s wall = {walls[spec] / 60:.1f} min (tuning "
                   f"{res.times['tuning_s']:.1f} s, test {res.times['test_s']:.1f} s)"
                   + (f"; target <= 15 min on 2 workers: {'met' if walls[spec] <= 900 else 'NOT met'}"
-                     if spec == "process:2" else ""))
+                     if spec == "process:2" and not args.overrides else ""))
     if len(walls) == 2:
         a, b = specs
         print(f"ratio serial / {b}: {walls[a] / walls[b]:.2f}x; league.csv identical: {csvs[a] == csvs[b]}")

@@ -433,8 +433,8 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
                       for st in order], fontsize=8)
     ax.invert_yaxis()
     claim = ax.axvline(-res.league.spec.claim.vs_passive, color="k", ls="--", lw=1, label="claim vs passive")
-    ax.set_xlabel(f"change vs passive [%], median over {len(res.seeds)} seed(s) of the mean over the test roads,\n"
-                  f"{100 * LEVEL:g} % interval (negative = better)")
+    ax.set_xlabel(f"change vs passive [%] (negative = better)\nmedian of {len(res.seeds)} seed(s), "
+                  f"test-road mean, {100 * LEVEL:g} % interval", fontsize=9)
     from matplotlib.patches import Patch
     keys = [Patch(facecolor="white", edgecolor="0.2", hatch=hatches[j % len(hatches)], label=k)
             for j, k in enumerate(red)]
