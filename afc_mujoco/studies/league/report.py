@@ -438,8 +438,11 @@ def league_figure(res: LeagueResult, table: list[dict], rows: list[dict]) -> byt
     from matplotlib.patches import Patch
     keys = [Patch(facecolor="white", edgecolor="0.2", hatch=hatches[j % len(hatches)], label=k)
             for j, k in enumerate(red)]
-    ax.legend(handles=keys + [claim], loc="best", fontsize=8)   # the bars grow leftwards from 0
-    ax.set_title(f"{res.league.spec.name}: {res.league.spec.tuning.budget} evaluations per scheme and seed")
+    # Above the axes: inside, "best" can still cover a bar's end.
+    ax.legend(handles=keys + [claim], loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, fontsize=8,
+              frameon=False)
+    ax.set_title(f"{res.league.spec.name}: {res.league.spec.tuning.budget} evaluations per scheme and seed",
+                 pad=22)
     if plants:
         deg = _degradation(res, rows)
         grid = np.array([[np.nan if deg[st["scheme"]][p] is None else deg[st["scheme"]][p] for p in plants]
