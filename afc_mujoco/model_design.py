@@ -65,7 +65,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["ModelDesign", "design_on_model", "LINEAR_METRICS", "linear_case_metrics", "INFEASIBLE", "FAILED",
+__all__ = ["ModelDesign", "design_on_model", "with_values", "LINEAR_METRICS", "linear_case_metrics", "INFEASIBLE", "FAILED",
            "DEFAULT_BUDGET"]
 
 #: The metrics the linear model gives (keys of afc_mujoco.metrics plus the league's f_cmd_peak).
@@ -246,12 +246,16 @@ def _one_blas_thread():
             setf(n)
 
 
-def _set(table: dict, key: str, value: float) -> None:
-    *path, last = key.split(".")
-    t = table
-    for p in path:
-        t = t.setdefault(p, {})
-    t[last] = value
+def with_values(table: dict, values: Mapping[str, float]) -> dict:
+    """A copy of a controller table with each (dotted) key set to its value (``pid.kp`` nests)."""
+    out = copy.deepcopy(table)
+    for key, value in values.items():
+        *path, last = key.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = value
+    return out
 
 
 class _NoLinearPolicy(Exception):
@@ -262,9 +266,7 @@ def _policy_of(controller: dict, values: Mapping[str, float], context):
     """The built controller's LTIPolicy (raises _NoLinearPolicy if it has none)."""
     from .controllers import make_controller
     from .controllers.discrete import LTIPolicy
-    params = copy.deepcopy({k: v for k, v in controller.items() if k not in ("kind", "name")})
-    for k, v in values.items():
-        _set(params, k, v)
+    params = with_values({k: v for k, v in controller.items() if k not in ("kind", "name")}, values)
     policy = getattr(make_controller(controller["kind"], params, context), "policy", None)
     if not isinstance(policy, LTIPolicy):
         raise _NoLinearPolicy()

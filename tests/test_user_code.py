@@ -166,10 +166,15 @@ def test_a_batch_reports_a_bad_user_controller_as_the_single_path_does(tmp_path)
         assert f"the controller {kind!r} returned a str ('100')" in res.failed["bad"]["error"]
 
 
+def _on_half_car(path) -> None:
+    """The plugin scenario at ``path`` moved onto the du_zhang half car at 10 m/s."""
+    path.write_text(path.read_text().replace(
+        "[sim]", '[rig]\nkind = "half_car"\nparam_set = "du_zhang"\nspeed = 10.0\n[sim]'))
+
+
 def test_a_bad_user_controller_on_the_half_car_ends_its_run_as_diverged(tmp_path):
     path, kind = _plugin(tmp_path, "str")
-    text = path.read_text().replace("[sim]", '[rig]\nkind = "half_car"\nparam_set = "du_zhang"\nspeed = 10.0\n[sim]')
-    path.write_text(text)
+    _on_half_car(path)
     result = simulate(load_scenario(path), keep_going=True)
     assert list(result.runs) == ["passive"]
     assert result.failed["bad"]["error"] == (f"scenario 'uc', run 'bad': at t = 0.1000 s (step 100) the controller "
@@ -484,8 +489,7 @@ def test_a_bad_user_controller_in_a_frequency_response_exits_3(tmp_path, capsys,
 
 def test_a_failing_signals_on_the_half_car_ends_its_run_as_diverged(tmp_path):
     path, kind = _plugin(tmp_path, "signals")
-    text = path.read_text().replace("[sim]", '[rig]\nkind = "half_car"\nparam_set = "du_zhang"\nspeed = 10.0\n[sim]')
-    path.write_text(text)
+    _on_half_car(path)
     result = simulate(load_scenario(path), keep_going=True)
     assert list(result.runs) == ["passive"]
     assert "signals() raised RuntimeError: no signal; the run ends there" in result.failed["bad"]["error"]

@@ -236,7 +236,7 @@ def tuning_summary(res: LeagueResult) -> dict[str, dict]:
         if not tus[0].tuned:
             continue
         c = convergence([tu.best_so_far() for tu in tus])
-        c["at_bounds"] = {tu.seed: at_bounds(s, tu.x) for tu in tus if at_bounds(s, tu.x)}
+        c["at_bounds"] = {tu.seed: hits for tu in tus if (hits := at_bounds(s, tu.x))}
         out[s.name] = c
     return out
 

@@ -336,7 +336,7 @@ def _model_designs(lg: League, log) -> tuple[list[Scheme], dict[str, list[float]
         schemes.append(s)
         if not s.model_design:
             continue
-        from ...model_design import design_on_model
+        from ...model_design import design_on_model, with_values
         from ...scenario import parse_scenario
         mid = [0.5] * len(s.tune)
         cases = [parse_scenario(lg.raw(s, r, x=mid), source=f"{lg.source}: {s.name} on {r.name}",
@@ -344,25 +344,12 @@ def _model_designs(lg: League, log) -> tuple[list[Scheme], dict[str, list[float]
         limits = {k: v * s.model_margin for k, v in spec.limits.items()}
         d = design_on_model(s.controller, list(s.tune), cases, dict(spec.tuning.objective), limits, seed=spec.seed)
         starts[s.name], designs[s.name] = [float(u) for u in d.u], d
-        schemes.append(Scheme(name=f"{s.name}{MODEL_SUFFIX}", controller=_with_values(s.controller, d.gains),
+        schemes.append(Scheme(name=f"{s.name}{MODEL_SUFFIX}", controller=with_values(s.controller, d.gains),
                               note=f"{s.name} designed on the linear model only (no rig run; limits x "
                                    f"{s.model_margin:g}): the start of {s.name}'s tuning"))
         log(f"{s.name}: designed on the linear model in {d.evaluations} evaluations "
             f"(model objective {d.model_objective:.4g})")
     return schemes, starts, designs
-
-
-def _with_values(controller: dict, values: dict[str, float]) -> dict:
-    """The controller table with each (dotted) key set to its value."""
-    import copy
-    out = copy.deepcopy(controller)
-    for key, v in values.items():
-        *path, last = key.split(".")
-        node = out
-        for part in path:
-            node = node.setdefault(part, {})
-        node[last] = v
-    return out
 
 
 def run_league(lg: League, executor: cf.Executor | str | None = "serial",
